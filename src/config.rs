@@ -1,0 +1,582 @@
+//! The run configuration: one `Config` with every default in its `impl Default` (each documented
+//! with its unit), loaded from TOML with `#[serde(default, deny_unknown_fields)]`, validated into
+//! errors that name the file, the key and the allowed range.
+//!
+//! `configs/default.toml` is tested equal to `Config::default()`; [`EMBEDDED_DEFAULT`] is that file,
+//! compiled in, so the binary runs with no file at all.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::InputError;
+use crate::reward::RewardConfig;
+use crate::vehicle::Preset;
+
+/// `configs/default.toml`, compiled in.
+pub const EMBEDDED_DEFAULT: &str = include_str!("../configs/default.toml");
+
+/// Upper bound on vehicles in one formation (the WGSL kernels use fixed-size arrays).
+pub const MAX_VEHICLES: usize = 16;
+/// Upper bound on obstacles per episode.
+pub const MAX_OBSTACLES: usize = 64;
+
+/// Which observation the agents get.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObservationKind {
+    /// Eqs 8 and 9 exactly.
+    Paper,
+    /// Eqs 8–9 plus each sonar slot's bearing (sin, cos), the follower's own sway and yaw rate and
+    /// heading difference, and in approach 2 the formation circumcircle in the leader's frame.
+    Extended,
+}
+
+/// Which side of its leader a follower flies on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Side {
+    /// Port; desired formation angle is `+angle_deg` (counter-clockwise from the leader's heading).
+    Left,
+    /// Starboard; desired formation angle is `−angle_deg`.
+    Right,
+}
+
+/// The whole configuration of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// Run seed: every random draw is keyed by it (default: 0)
+    pub seed: u64,
+    /// Obstacle-avoidance approach of the paper, 1 or 2 (default: 1)
+    pub approach: u8,
+    /// Observation variant, `paper` or `extended` (default: "paper")
+    pub observation: ObservationKind,
+    /// Number of formations stepped together (default: 4096)
+    pub envs: u32,
+    /// Vehicle model.
+    pub vehicle: VehicleConfig,
+    /// Arena, episode and sensing.
+    pub env: EnvConfig,
+    /// Random obstacle placement.
+    pub obstacles: ObstacleConfig,
+    /// The formation tree and its start poses.
+    pub formation: FormationConfig,
+    /// Reward weights.
+    pub reward: RewardConfig,
+    /// Ocean current (§5.4).
+    pub current: CurrentConfig,
+    /// Communication delay (§5.5).
+    pub delay: DelayConfig,
+    /// Navigation error (§5.5).
+    pub nav_error: NavErrorConfig,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            seed: 0,
+            approach: 1,
+            observation: ObservationKind::Paper,
+            envs: 4096,
+            vehicle: VehicleConfig::default(),
+            env: EnvConfig::default(),
+            obstacles: ObstacleConfig::default(),
+            formation: FormationConfig::default(),
+            reward: RewardConfig::default(),
+            current: CurrentConfig::default(),
+            delay: DelayConfig::default(),
+            nav_error: NavErrorConfig::default(),
+        }
+    }
+}
+
+/// Vehicle model and integration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VehicleConfig {
+    /// Coefficient set, `paper` (Table 2 + Y_ṙ = 1.93) or `prestero` (Y_v|v| = −1310) (default: "paper")
+    pub preset: Preset,
+    /// RK4 integration step, s (default: 0.1)
+    pub dt: f32,
+    /// Centre of gravity ahead of the centre of buoyancy, m (default: 0.0)
+    pub x_g: f32,
+    /// Centre of gravity to starboard of the centre of buoyancy, m (default: 0.0)
+    pub y_g: f32,
+}
+
+impl Default for VehicleConfig {
+    fn default() -> Self {
+        VehicleConfig { preset: Preset::Paper, dt: 0.1, x_g: 0.0, y_g: 0.0 }
+    }
+}
+
+/// Arena, episode timing, sensing and termination.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EnvConfig {
+    /// Time between decisions, s; a whole number of integration steps (default: 0.5)
+    pub decision_interval: f32,
+    /// Decisions per episode before truncation (default: 800, i.e. 400 s)
+    pub max_steps: u32,
+    /// Side of the square arena, m (default: 500.0)
+    pub arena_size: f32,
+    /// Radius of the target circle, m (default: 3.0)
+    pub target_radius: f32,
+    /// Radius of each AUV's collision shell, m (default: 0.5)
+    pub shell_radius: f32,
+    /// Sonar detection range `r_det`, m of surface distance (default: 40.0)
+    pub detection_range: f32,
+    /// Obstacle slots in the observation, nearest first (default: 3)
+    pub obstacle_slots: u32,
+    /// Whether a collision ends the episode (default: true)
+    pub collision_ends_episode: bool,
+    /// Desired formation speed `V_d`, m/s (default: 1.5)
+    pub desired_speed: f32,
+    /// Randomise start poses each episode instead of the configured ones (default: false)
+    pub randomize_start: bool,
+    /// With `randomize_start`: each follower starts within ± this of its slot on both axes, m (default: 5.0)
+    pub start_jitter: f32,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            decision_interval: 0.5,
+            max_steps: 800,
+            arena_size: 500.0,
+            target_radius: 3.0,
+            shell_radius: 0.5,
+            detection_range: 40.0,
+            obstacle_slots: 3,
+            collision_ends_episode: true,
+            desired_speed: 1.5,
+            randomize_start: false,
+            start_jitter: 5.0,
+        }
+    }
+}
+
+/// Random obstacles, drawn anew each episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObstacleConfig {
+    /// Obstacles per episode (default: 6)
+    pub count: u32,
+    /// Smallest obstacle radius, m (default: 14.0)
+    pub radius_min: f32,
+    /// Largest obstacle radius, m (default: 14.0)
+    pub radius_max: f32,
+    /// How many of them lie near the straight line from the leader's start to the target (default: 2)
+    pub on_path: u32,
+    /// Largest sideways offset of an on-path obstacle from that line, m (default: 30.0)
+    pub path_lateral: f32,
+    /// Free water kept between an obstacle's surface and every start position and the target, m (default: 10.0)
+    pub clearance: f32,
+}
+
+impl Default for ObstacleConfig {
+    fn default() -> Self {
+        ObstacleConfig {
+            count: 6,
+            radius_min: 14.0,
+            radius_max: 14.0,
+            on_path: 2,
+            path_lateral: 30.0,
+            clearance: 10.0,
+        }
+    }
+}
+
+/// The formation tree: the leader (vehicle 0) and followers 1..n, each following an earlier vehicle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FormationConfig {
+    /// Leader start position `[x, y]`, m (default: [250.0, 250.0])
+    pub leader_start: [f32; 2],
+    /// Common start heading, degrees counter-clockwise from +x; 90 = +y, which puts the paper's F1
+    /// left and F2 right of the leader (default: 90.0)
+    pub start_heading_deg: f32,
+    /// The followers, vehicle 1 first (default: the paper's F1 left and F2 right of the leader)
+    pub followers: Vec<FollowerConfig>,
+}
+
+impl Default for FormationConfig {
+    fn default() -> Self {
+        FormationConfig {
+            leader_start: [250.0, 250.0],
+            start_heading_deg: 90.0,
+            followers: vec![
+                FollowerConfig { leader: 0, side: Side::Left, distance: 25.0, angle_deg: 150.0, start: [220.0, 220.0] },
+                FollowerConfig { leader: 0, side: Side::Right, distance: 25.0, angle_deg: 150.0, start: [280.0, 220.0] },
+            ],
+        }
+    }
+}
+
+/// One follower of the formation tree.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FollowerConfig {
+    /// Index of the vehicle it follows: 0 = the leader, i = follower i (must be earlier) (default: 0)
+    pub leader: u32,
+    /// `left` (port) or `right` (starboard) of its leader (default: "left")
+    pub side: Side,
+    /// Desired distance to its leader `d_desired`, m (default: 25.0)
+    pub distance: f32,
+    /// Magnitude of the desired formation angle `λ_desired`, degrees from the leader's heading (default: 150.0)
+    pub angle_deg: f32,
+    /// Start position `[x, y]`, m (default: [220.0, 220.0])
+    pub start: [f32; 2],
+}
+
+impl Default for FollowerConfig {
+    fn default() -> Self {
+        FollowerConfig { leader: 0, side: Side::Left, distance: 25.0, angle_deg: 150.0, start: [220.0, 220.0] }
+    }
+}
+
+impl FollowerConfig {
+    /// Signed desired formation angle, rad (positive to the left).
+    pub fn desired_angle(&self) -> f32 {
+        let a = self.angle_deg.to_radians();
+        match self.side {
+            Side::Left => a,
+            Side::Right => -a,
+        }
+    }
+}
+
+/// Ocean current: speed and direction each a bounded first-order Gauss–Markov process.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CurrentConfig {
+    /// Whether the current acts (default: false; the paper trains without it)
+    pub enabled: bool,
+    /// Speed bounds `[min, max]`, m/s (default: [0.0, 0.3])
+    pub speed_range: [f32; 2],
+    /// Direction bounds `[min, max]` the current flows toward, degrees counter-clockwise from +x (default: [80.0, 140.0])
+    pub direction_range_deg: [f32; 2],
+    /// Correlation time of both processes, s (default: 60.0)
+    pub time_constant: f32,
+    /// Stationary standard deviation of the speed before clamping, m/s (default: 0.05)
+    pub speed_sigma: f32,
+    /// Stationary standard deviation of the direction before clamping, degrees (default: 10.0)
+    pub direction_sigma_deg: f32,
+}
+
+impl Default for CurrentConfig {
+    fn default() -> Self {
+        CurrentConfig {
+            enabled: false,
+            speed_range: [0.0, 0.3],
+            direction_range_deg: [80.0, 140.0],
+            time_constant: 60.0,
+            speed_sigma: 0.05,
+            direction_sigma_deg: 10.0,
+        }
+    }
+}
+
+/// Communication delay on every leader → follower link (and follower → leader in approach 2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DelayConfig {
+    /// Whether messages are delayed (default: false)
+    pub enabled: bool,
+    /// Mode of the Rayleigh law of the delay, s (default: 0.1)
+    pub mode: f32,
+    /// Truncation of the law; also the depth of the state history, s (default: 1.2)
+    pub max: f32,
+}
+
+impl Default for DelayConfig {
+    fn default() -> Self {
+        DelayConfig { enabled: false, mode: 0.1, max: 1.2 }
+    }
+}
+
+/// Navigation error on the measured x, y and ψ (first-order Gauss–Markov).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NavErrorConfig {
+    /// Whether measurements carry the error (default: false)
+    pub enabled: bool,
+    /// Stationary standard deviation of the x and y errors, m (default: 1.0)
+    pub sigma_xy: f32,
+    /// Stationary standard deviation of the heading error, degrees (default: 2.0)
+    pub sigma_psi_deg: f32,
+    /// Correlation time, s (default: 20.0)
+    pub time_constant: f32,
+}
+
+impl Default for NavErrorConfig {
+    fn default() -> Self {
+        NavErrorConfig { enabled: false, sigma_xy: 1.0, sigma_psi_deg: 2.0, time_constant: 20.0 }
+    }
+}
+
+impl Config {
+    /// Parses TOML text; `origin` names the source in error messages.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Config, InputError> {
+        let value: toml::Table = text.parse().map_err(|e: toml::de::Error| toml_error(origin, text, &e))?;
+        let schema = match toml::Value::try_from(Config::default()).expect("default config serialises") {
+            toml::Value::Table(t) => t,
+            _ => unreachable!("a struct serialises to a table"),
+        };
+        check_keys(&value, &schema, "", origin)?;
+        let cfg: Config = toml::from_str(text).map_err(|e| toml_error(origin, text, &e))?;
+        cfg.validate().map_err(|(key, msg)| InputError::new(format!("{origin}: key `{key}`: {msg}")))?;
+        Ok(cfg)
+    }
+
+    /// Reads and parses a config file.
+    pub fn from_file(path: &Path) -> Result<Config, InputError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::new(format!("{origin}: cannot read config file: {e}")))?;
+        Config::from_toml(&text, &origin)
+    }
+
+    /// The embedded default configuration.
+    pub fn embedded() -> Config {
+        Config::from_toml(EMBEDDED_DEFAULT, "<embedded configs/default.toml>").expect("embedded default is valid")
+    }
+
+    /// Checks every value against its allowed range; `Err((key, message))` names the first offender.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let e = &self.env;
+        let v = &self.vehicle;
+        let o = &self.obstacles;
+        let f = &self.formation;
+        let r = &self.reward;
+        let nveh = f.followers.len() + 1;
+        range("approach", self.approach as f64, 1.0, 2.0)?;
+        range("envs", self.envs as f64, 1.0, 16_777_216.0)?;
+        range("vehicle.dt", v.dt as f64, 1e-3, 1.0)?;
+        range("vehicle.x_g", v.x_g as f64, -0.5, 0.5)?;
+        range("vehicle.y_g", v.y_g as f64, -0.5, 0.5)?;
+        range("env.decision_interval", e.decision_interval as f64, v.dt as f64, 10.0)?;
+        let ratio = e.decision_interval / v.dt;
+        if (ratio - ratio.round()).abs() > 1e-3 {
+            return Err((
+                "env.decision_interval".into(),
+                format!("must be a whole multiple of vehicle.dt = {} s (got {} s)", v.dt, e.decision_interval),
+            ));
+        }
+        range("env.max_steps", e.max_steps as f64, 1.0, 1e7)?;
+        range("env.arena_size", e.arena_size as f64, 10.0, 1e5)?;
+        range("env.target_radius", e.target_radius as f64, 0.1, e.arena_size as f64 / 4.0)?;
+        range("env.shell_radius", e.shell_radius as f64, 0.01, 10.0)?;
+        range("env.detection_range", e.detection_range as f64, 1.0, e.arena_size as f64)?;
+        range("env.obstacle_slots", e.obstacle_slots as f64, 1.0, crate::geometry::MAX_SLOTS as f64)?;
+        range("env.desired_speed", e.desired_speed as f64, 0.1, 3.0)?;
+        range("env.start_jitter", e.start_jitter as f64, 0.0, 50.0)?;
+        range("obstacles.count", o.count as f64, 0.0, MAX_OBSTACLES as f64)?;
+        range("obstacles.radius_min", o.radius_min as f64, 0.1, e.arena_size as f64 / 4.0)?;
+        range("obstacles.radius_max", o.radius_max as f64, o.radius_min as f64, e.arena_size as f64 / 4.0)?;
+        range("obstacles.on_path", o.on_path as f64, 0.0, o.count as f64)?;
+        range("obstacles.path_lateral", o.path_lateral as f64, 0.0, e.arena_size as f64)?;
+        range("obstacles.clearance", o.clearance as f64, 0.0, e.arena_size as f64)?;
+        range("formation.followers (count)", f.followers.len() as f64, 1.0, MAX_VEHICLES as f64 - 1.0)?;
+        if self.approach == 2 && nveh < 3 {
+            return Err(("approach".into(), "approach 2 needs at least two followers (its circumcircle)".into()));
+        }
+        let a = e.arena_size as f64;
+        range("formation.leader_start[0]", f.leader_start[0] as f64, 0.0, a)?;
+        range("formation.leader_start[1]", f.leader_start[1] as f64, 0.0, a)?;
+        range("formation.start_heading_deg", f.start_heading_deg as f64, -360.0, 360.0)?;
+        for (i, fc) in f.followers.iter().enumerate() {
+            let k = format!("formation.followers[{i}]");
+            range(&format!("{k}.leader"), fc.leader as f64, 0.0, i as f64)?;
+            range(&format!("{k}.distance"), fc.distance as f64, 2.0 * e.shell_radius as f64, a / 2.0)?;
+            range(&format!("{k}.angle_deg"), fc.angle_deg as f64, 0.0, 180.0)?;
+            range(&format!("{k}.start[0]"), fc.start[0] as f64, 0.0, a)?;
+            range(&format!("{k}.start[1]"), fc.start[1] as f64, 0.0, a)?;
+        }
+        for (name, w) in crate::reward::TERMS.iter().zip(r.weights()) {
+            range(&format!("reward.w_{name}"), w as f64, 0.0, 1e6)?;
+        }
+        range("reward.d_safe", r.d_safe as f64, 0.0, 100.0)?;
+        let c = &self.current;
+        range("current.speed_range[0]", c.speed_range[0] as f64, 0.0, 3.0)?;
+        range("current.speed_range[1]", c.speed_range[1] as f64, c.speed_range[0] as f64, 3.0)?;
+        range("current.direction_range_deg[0]", c.direction_range_deg[0] as f64, -360.0, 360.0)?;
+        range(
+            "current.direction_range_deg[1]",
+            c.direction_range_deg[1] as f64,
+            c.direction_range_deg[0] as f64,
+            c.direction_range_deg[0] as f64 + 360.0,
+        )?;
+        range("current.time_constant", c.time_constant as f64, 1e-3, 1e6)?;
+        range("current.speed_sigma", c.speed_sigma as f64, 0.0, 3.0)?;
+        range("current.direction_sigma_deg", c.direction_sigma_deg as f64, 0.0, 360.0)?;
+        let d = &self.delay;
+        range("delay.mode", d.mode as f64, 1e-3, 10.0)?;
+        range("delay.max", d.max as f64, d.mode as f64, 10.0)?;
+        let n = &self.nav_error;
+        range("nav_error.sigma_xy", n.sigma_xy as f64, 0.0, 100.0)?;
+        range("nav_error.sigma_psi_deg", n.sigma_psi_deg as f64, 0.0, 90.0)?;
+        range("nav_error.time_constant", n.time_constant as f64, 1e-3, 1e6)?;
+        Ok(())
+    }
+
+    /// Number of vehicles (leader + followers).
+    pub fn num_vehicles(&self) -> usize {
+        self.formation.followers.len() + 1
+    }
+}
+
+/// Command-line values that override the config file (`None` = keep the file's value).
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    /// `--seed`
+    pub seed: Option<u64>,
+    /// `--approach`
+    pub approach: Option<u8>,
+    /// `--envs`
+    pub envs: Option<u32>,
+    /// `--observation`
+    pub observation: Option<ObservationKind>,
+}
+
+impl Config {
+    /// Merges defaults < config file < flags into the configuration a run uses, and validates it.
+    pub fn resolve(file: Option<&Path>, o: &Overrides) -> Result<Config, InputError> {
+        let mut cfg = match file {
+            Some(p) => Config::from_file(p)?,
+            None => Config::embedded(),
+        };
+        if let Some(v) = o.seed {
+            cfg.seed = v;
+        }
+        if let Some(v) = o.approach {
+            cfg.approach = v;
+        }
+        if let Some(v) = o.envs {
+            cfg.envs = v;
+        }
+        if let Some(v) = o.observation {
+            cfg.observation = v;
+        }
+        let origin = file.map_or("<embedded default>".to_string(), |p| p.display().to_string());
+        cfg.validate().map_err(|(key, msg)| InputError::new(format!("{origin} + flags: key `{key}`: {msg}")))?;
+        Ok(cfg)
+    }
+
+    /// The configuration as TOML (for the run directory).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("config serialises")
+    }
+}
+
+fn range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), (String, String)> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err((key.to_string(), format!("must be in [{lo}, {hi}] (got {value})")))
+    }
+}
+
+/// Rejects keys the schema does not have, naming the full dotted key.
+fn check_keys(value: &toml::Table, schema: &toml::Table, prefix: &str, origin: &str) -> Result<(), InputError> {
+    for (k, v) in value {
+        let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        let Some(s) = schema.get(k) else {
+            let mut known: Vec<&str> = schema.keys().map(String::as_str).collect();
+            known.sort_unstable();
+            return Err(InputError::new(format!(
+                "{origin}: unknown key `{path}` (expected one of: {})",
+                known.join(", ")
+            )));
+        };
+        match (v, s) {
+            (toml::Value::Table(t), toml::Value::Table(st)) => check_keys(t, st, &path, origin)?,
+            (toml::Value::Array(items), toml::Value::Array(sitems)) => {
+                if let Some(toml::Value::Table(st)) = sitems.first() {
+                    for (i, item) in items.iter().enumerate() {
+                        if let toml::Value::Table(t) = item {
+                            check_keys(t, st, &format!("{path}[{i}]"), origin)?;
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// Turns a TOML error into one line: file, line, dotted key where it can be found, message.
+fn toml_error(origin: &str, text: &str, e: &toml::de::Error) -> InputError {
+    let msg = e.message().lines().next().unwrap_or("invalid TOML").to_string();
+    let Some(span) = e.span() else {
+        return InputError::new(format!("{origin}: {msg}"));
+    };
+    let line_no = text[..span.start.min(text.len())].matches('\n').count();
+    let lines: Vec<&str> = text.lines().collect();
+    let key = lines.get(line_no).and_then(|l| l.split_once('=')).map(|(k, _)| k.trim().to_string());
+    let table = lines[..line_no.min(lines.len())]
+        .iter()
+        .rev()
+        .find_map(|l| {
+            let l = l.trim();
+            l.starts_with('[').then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
+        });
+    let dotted = match (table, key) {
+        (Some(t), Some(k)) => format!(" key `{t}.{k}`:"),
+        (None, Some(k)) => format!(" key `{k}`:"),
+        _ => String::new(),
+    };
+    InputError::new(format!("{origin}:{}:{dotted} {msg}", line_no + 1))
+}
+
+#[cfg(test)]
+mod tests {
+    //! The embedded default and `impl Default` must agree, and bad files must be rejected with the
+    //! offending key named.
+    use super::*;
+
+    #[test]
+    fn embedded_default_equals_impl_default() {
+        assert_eq!(Config::embedded(), Config::default());
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_its_table() {
+        let err = Config::from_toml("[env]\nmax_step = 10\n", "x.toml").unwrap_err().to_string();
+        assert!(err.contains("x.toml") && err.contains("`env.max_step`"), "{err}");
+        let err = Config::from_toml("[[formation.followers]]\nsidee = \"left\"\n", "y.toml").unwrap_err().to_string();
+        assert!(err.contains("`formation.followers[0].sidee`"), "{err}");
+    }
+
+    #[test]
+    fn wrong_type_names_line_and_key() {
+        let err = Config::from_toml("seed = 1\n[env]\nmax_steps = \"many\"\n", "z.toml").unwrap_err().to_string();
+        assert!(err.starts_with("z.toml:3:") && err.contains("`env.max_steps`"), "{err}");
+    }
+
+    #[test]
+    fn out_of_range_value_names_key_and_range() {
+        let err = Config::from_toml("approach = 3\n", "a.toml").unwrap_err().to_string();
+        assert!(err.contains("`approach`") && err.contains("[1, 2]") && err.contains("got 3"), "{err}");
+        let err = Config::from_toml("[env]\ndecision_interval = 0.25\n", "a.toml").unwrap_err().to_string();
+        assert!(err.contains("env.decision_interval") && err.contains("whole multiple"), "{err}");
+        let err = Config::from_toml(
+            "[[formation.followers]]\nleader = 1\n[[formation.followers]]\nleader = 0\n",
+            "t.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("formation.followers[0].leader"), "a follower may not lead itself: {err}");
+    }
+
+    #[test]
+    fn partial_file_keeps_other_defaults() {
+        let cfg = Config::from_toml("approach = 2\n[env]\nmax_steps = 100\n", "p.toml").unwrap();
+        assert_eq!(cfg.approach, 2);
+        assert_eq!(cfg.env.max_steps, 100);
+        assert_eq!(cfg.env.arena_size, EnvConfig::default().arena_size);
+        assert_eq!(cfg.formation, FormationConfig::default());
+    }
+}

@@ -1,0 +1,773 @@
+//! The CPU reference of the batched formation environment: N formations stepped together,
+//! optionally on several threads, with same-step auto-reset.
+//!
+//! This is the oracle for the WGSL kernels and the environment of the CPU training path. One
+//! decision (`step`) is: map actions to inputs → `substeps` RK4 steps of every vehicle (with the
+//! current), each followed by a history push and the event checks (target, collisions, arena) →
+//! disturbance updates → reward terms from the true state → termination/truncation → observations
+//! from the measured, delayed states → auto-reset of ended rows, whose last observation is kept in
+//! `final_obs`.
+//!
+//! All randomness comes from [`crate::rng`] keyed by `(seed, env row, step, stream)`, so rows are
+//! independent of thread count and of each other. Static data live in [`EnvParams`], per-row state
+//! in [`RowState`] (gymnax's `EnvParams` / `EnvState` split).
+
+use std::f32::consts::PI;
+
+use rayon::prelude::*;
+
+use crate::config::{Config, ObservationKind};
+use crate::error::InputError;
+use crate::geometry::{SonarSlot, circumcircle, formation_geometry, relative_bearing, sense, wrap_pi, MAX_SLOTS};
+use crate::reward::{NUM_TERMS, avoid_penalty, term, total_reward};
+use crate::rng::{Key, Stream, normal, uniform01, uniform_range};
+use crate::vehicle::{ActuatorLimits, Plant, VehicleState, rk4_step};
+
+/// Bits of `StepOutput::events`: what happened to a row during the step.
+pub mod event {
+    /// The leader's centre entered the target circle.
+    pub const REACHED: u32 = 1;
+    /// A shell overlapped an obstacle.
+    pub const OBSTACLE_COLLISION: u32 = 2;
+    /// Two shells overlapped.
+    pub const AUV_COLLISION: u32 = 4;
+    /// A vehicle left the arena.
+    pub const LEFT_ARENA: u32 = 8;
+    /// The episode hit its time limit (truncation).
+    pub const TIME_LIMIT: u32 = 16;
+}
+
+/// Sub-ranges of the reset stream's draw indices (`purpose << 16 | local`).
+mod reset_index {
+    pub const TARGET: u32 = 0;
+    pub const START: u32 = 1 << 16;
+    pub const OBSTACLE: u32 = 2 << 16;
+    pub const CURRENT: u32 = 3 << 16;
+    pub const NAV: u32 = 4 << 16;
+}
+
+/// Placement attempts per obstacle before it is left out of the episode.
+pub const OBSTACLE_TRIES: u32 = 32;
+
+/// Static parameters of a batch: everything that does not change during a run.
+#[derive(Clone, Debug)]
+pub struct EnvParams {
+    /// The resolved configuration.
+    pub cfg: Config,
+    /// The vehicle model with its inverse mass matrix.
+    pub plant: Plant,
+    /// Thrust and rudder limits.
+    pub limits: ActuatorLimits,
+    /// RK4 steps per decision.
+    pub substeps: u32,
+    /// Depth of the state history in integration steps (1 without delay).
+    pub ring_len: usize,
+    /// Number of vehicles.
+    pub nveh: usize,
+    /// The vehicle each vehicle follows (`parent[0] = 0` for the leader).
+    pub parent: Vec<usize>,
+    /// Desired distance to the parent, m (0 for the leader).
+    pub desired_dist: Vec<f32>,
+    /// Signed desired formation angle, rad (0 for the leader).
+    pub desired_angle: Vec<f32>,
+    /// Observation length of each vehicle.
+    pub obs_dim: Vec<usize>,
+    /// Offset of each vehicle's observation within a row of `obs`.
+    pub obs_offset: Vec<usize>,
+    /// Sum of `obs_dim`.
+    pub obs_row: usize,
+}
+
+impl EnvParams {
+    /// Derives the static parameters from a validated configuration.
+    pub fn new(cfg: &Config) -> Result<Self, InputError> {
+        cfg.validate().map_err(|(k, m)| InputError::new(format!("config: key `{k}`: {m}")))?;
+        let plant = Plant::new(cfg.vehicle.preset.coefficients(cfg.vehicle.x_g, cfg.vehicle.y_g));
+        let substeps = (cfg.env.decision_interval / cfg.vehicle.dt).round() as u32;
+        let ring_len = if cfg.delay.enabled { (cfg.delay.max / cfg.vehicle.dt).ceil() as usize + 1 } else { 1 };
+        let nveh = cfg.num_vehicles();
+        let mut parent = vec![0];
+        let mut desired_dist = vec![0.0];
+        let mut desired_angle = vec![0.0];
+        for f in &cfg.formation.followers {
+            parent.push(f.leader as usize);
+            desired_dist.push(f.distance);
+            desired_angle.push(f.desired_angle());
+        }
+        let obs_dim: Vec<usize> = (0..nveh).map(|v| obs_dim(cfg, v)).collect();
+        let mut obs_offset = Vec::with_capacity(nveh);
+        let mut acc = 0;
+        for d in &obs_dim {
+            obs_offset.push(acc);
+            acc += d;
+        }
+        Ok(EnvParams {
+            cfg: cfg.clone(),
+            plant,
+            limits: ActuatorLimits::default(),
+            substeps,
+            ring_len,
+            nveh,
+            parent,
+            desired_dist,
+            desired_angle,
+            obs_dim,
+            obs_offset,
+            obs_row: acc,
+        })
+    }
+
+    fn slots(&self) -> usize {
+        self.cfg.env.obstacle_slots as usize
+    }
+}
+
+/// Observation length of vehicle `v` (0 = leader) under `cfg`.
+pub fn obs_dim(cfg: &Config, v: usize) -> usize {
+    let k = cfg.env.obstacle_slots as usize;
+    let ext = cfg.observation == ObservationKind::Extended;
+    if v == 0 {
+        4 + k + if ext { 2 * k + if cfg.approach == 2 { 3 } else { 0 } } else { 0 }
+    } else {
+        let senses = cfg.approach == 1;
+        6 + if senses { k } else { 0 } + if ext { 3 + if senses { 2 * k } else { 0 } } else { 0 }
+    }
+}
+
+/// Dynamic state of one formation (one row of the batch).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RowState {
+    /// True state of each vehicle.
+    pub veh: Vec<VehicleState>,
+    /// Navigation error `[e_x, e_y, e_ψ]` of each vehicle (zero when disabled).
+    pub nav: Vec<[f32; 3]>,
+    /// Measured states, `ring[slot · nveh + v]`; `head` is the newest slot.
+    pub ring: Vec<VehicleState>,
+    /// Newest slot of `ring`.
+    pub head: usize,
+    /// Target centre.
+    pub target: [f32; 2],
+    /// Obstacles `[x, y, radius]`; radius 0 = absent this episode.
+    pub obstacles: Vec<[f32; 3]>,
+    /// Current speed, m/s, and direction, rad.
+    pub current: [f32; 2],
+    /// Decisions taken in this episode.
+    pub t: u32,
+    /// Undiscounted return of each vehicle so far in this episode.
+    pub ep_return: Vec<f32>,
+}
+
+/// What one batched step returns; row-major, `n` rows.
+#[derive(Clone, Debug, Default)]
+pub struct StepOutput {
+    /// Observations for the next decision (after auto-reset), `n × obs_row`.
+    pub obs: Vec<f32>,
+    /// Observations of the state this step reached, before any reset, `n × obs_row`
+    /// (equal to `obs` for rows that did not end).
+    pub final_obs: Vec<f32>,
+    /// Reward of each vehicle, `n × nveh`.
+    pub reward: Vec<f32>,
+    /// Unweighted reward terms, `n × nveh × NUM_TERMS`.
+    pub terms: Vec<f32>,
+    /// Episode ended by target, collision (if configured) or leaving the arena.
+    pub terminated: Vec<bool>,
+    /// Episode ended by the time limit only.
+    pub truncated: Vec<bool>,
+    /// [`event`] bits of this step.
+    pub events: Vec<u32>,
+    /// Return of the episode that ended this step, `n × nveh` (0 where none ended).
+    pub episode_return: Vec<f32>,
+    /// Length in decisions of the episode that ended this step (0 where none ended).
+    pub episode_length: Vec<u32>,
+}
+
+impl StepOutput {
+    fn new(n: usize, p: &EnvParams) -> Self {
+        StepOutput {
+            obs: vec![0.0; n * p.obs_row],
+            final_obs: vec![0.0; n * p.obs_row],
+            reward: vec![0.0; n * p.nveh],
+            terms: vec![0.0; n * p.nveh * NUM_TERMS],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            events: vec![0; n],
+            episode_return: vec![0.0; n * p.nveh],
+            episode_length: vec![0; n],
+        }
+    }
+
+    /// Observation of vehicle `v` in row `i`.
+    pub fn obs_of<'a>(&'a self, p: &EnvParams, i: usize, v: usize) -> &'a [f32] {
+        let o = i * p.obs_row + p.obs_offset[v];
+        &self.obs[o..o + p.obs_dim[v]]
+    }
+}
+
+/// N formations stepped together.
+pub struct BatchedEnv {
+    params: EnvParams,
+    rows: Vec<RowState>,
+    out: StepOutput,
+    step: u32,
+    pool: rayon::ThreadPool,
+}
+
+impl BatchedEnv {
+    /// `n` formations under `cfg`, on `threads` worker threads (0 = one per core), reset with
+    /// step key 0.
+    pub fn new(cfg: &Config, n: usize, threads: usize) -> Result<Self, InputError> {
+        let params = EnvParams::new(cfg)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| InputError::new(format!("cannot start {threads} threads: {e}")))?;
+        let rows = vec![empty_row(&params); n];
+        let out = StepOutput::new(n, &params);
+        let mut env = BatchedEnv { params, rows, out, step: 0, pool };
+        env.reset_all();
+        Ok(env)
+    }
+
+    /// Resets every row with step key 0 and writes its observation.
+    pub fn reset_all(&mut self) {
+        self.step = 0;
+        let p = &self.params;
+        let rows = (&mut self.rows[..], self.out.obs.par_chunks_mut(p.obs_row));
+        self.pool.install(|| {
+            rows.into_par_iter().enumerate().for_each(|(i, (row, obs))| {
+                let key = Key::new(p.cfg.seed, i as u32, 0);
+                reset_row(p, key, row);
+                observe(p, key, row, obs);
+            })
+        });
+        self.out.final_obs.copy_from_slice(&self.out.obs);
+    }
+
+    /// One decision for every row. `actions` is `n × nveh × 2` in `[-1, 1]` (clamped): thrust, rudder.
+    pub fn step(&mut self, actions: &[f32]) -> &StepOutput {
+        let p = &self.params;
+        let (n, nveh) = (self.rows.len(), p.nveh);
+        assert_eq!(actions.len(), n * nveh * 2, "actions must be n × nveh × 2");
+        self.step += 1;
+        let k = self.step;
+        let o = &mut self.out;
+        let rows = (
+            &mut self.rows[..],
+            actions.par_chunks(nveh * 2),
+            o.obs.par_chunks_mut(p.obs_row),
+            o.final_obs.par_chunks_mut(p.obs_row),
+            o.reward.par_chunks_mut(nveh),
+            o.terms.par_chunks_mut(nveh * NUM_TERMS),
+            o.episode_return.par_chunks_mut(nveh),
+            &mut o.terminated[..],
+            &mut o.truncated[..],
+            &mut o.events[..],
+            &mut o.episode_length[..],
+        );
+        self.pool.install(|| {
+            rows.into_par_iter().enumerate().with_min_len(16).for_each(
+                |(i, (row, act, obs, final_obs, reward, terms, episode_return, term, trunc, ev, len))| {
+                    let out = RowOut { obs, final_obs, reward, terms, episode_return };
+                    (*term, *trunc, *ev, *len) = step_row(p, Key::new(p.cfg.seed, i as u32, k), row, act, out);
+                },
+            )
+        });
+        &self.out
+    }
+
+    /// The output of the last step (or of the reset).
+    pub fn output(&self) -> &StepOutput {
+        &self.out
+    }
+
+    /// Static parameters.
+    pub fn params(&self) -> &EnvParams {
+        &self.params
+    }
+
+    /// Per-row dynamic state (for evaluation and plots).
+    pub fn rows(&self) -> &[RowState] {
+        &self.rows
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Whether the batch has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// Steps taken since the last `reset_all`.
+    pub fn step_count(&self) -> u32 {
+        self.step
+    }
+}
+
+struct RowOut<'a> {
+    obs: &'a mut [f32],
+    final_obs: &'a mut [f32],
+    reward: &'a mut [f32],
+    terms: &'a mut [f32],
+    episode_return: &'a mut [f32],
+}
+
+fn empty_row(p: &EnvParams) -> RowState {
+    RowState {
+        veh: vec![[0.0; 6]; p.nveh],
+        nav: vec![[0.0; 3]; p.nveh],
+        ring: vec![[0.0; 6]; p.ring_len * p.nveh],
+        head: 0,
+        target: [0.0; 2],
+        obstacles: vec![[0.0; 3]; p.cfg.obstacles.count as usize],
+        current: [0.0; 2],
+        t: 0,
+        ep_return: vec![0.0; p.nveh],
+    }
+}
+
+/// Starts a new episode in `row`: target, start poses, obstacles, disturbance states, history.
+/// Twin: `reset_row`.
+pub fn reset_row(p: &EnvParams, key: Key, row: &mut RowState) {
+    let cfg = &p.cfg;
+    let size = cfg.env.arena_size;
+    let s = Stream::Reset;
+    // Target: a uniform point on the arena boundary.
+    let perim = 4.0 * size * uniform01(key, s, reset_index::TARGET);
+    let side = (perim / size).floor().min(3.0);
+    let along = perim - side * size;
+    row.target = match side as u32 {
+        0 => [along, 0.0],
+        1 => [size, along],
+        2 => [size - along, size],
+        _ => [0.0, size - along],
+    };
+    // Start poses, at rest.
+    let heading;
+    if cfg.env.randomize_start {
+        let lo = 0.4 * size;
+        let hi = 0.6 * size;
+        let lx = uniform_range(key, s, reset_index::START, lo, hi);
+        let ly = uniform_range(key, s, reset_index::START + 1, lo, hi);
+        heading = uniform_range(key, s, reset_index::START + 2, -PI, PI);
+        row.veh[0] = [lx, ly, heading, 0.0, 0.0, 0.0];
+        let j = cfg.env.start_jitter;
+        for v in 1..p.nveh {
+            let par = row.veh[p.parent[v]];
+            let bearing = heading + p.desired_angle[v];
+            let jx = uniform_range(key, s, reset_index::START + 2 * v as u32 + 1, -j, j);
+            let jy = uniform_range(key, s, reset_index::START + 2 * v as u32 + 2, -j, j);
+            let x = par[0] + p.desired_dist[v] * bearing.cos() + jx;
+            let y = par[1] + p.desired_dist[v] * bearing.sin() + jy;
+            row.veh[v] = [x, y, heading, 0.0, 0.0, 0.0];
+        }
+    } else {
+        heading = wrap_pi(cfg.formation.start_heading_deg.to_radians());
+        let f = &cfg.formation;
+        row.veh[0] = [f.leader_start[0], f.leader_start[1], heading, 0.0, 0.0, 0.0];
+        for (v, fc) in f.followers.iter().enumerate() {
+            row.veh[v + 1] = [fc.start[0], fc.start[1], heading, 0.0, 0.0, 0.0];
+        }
+    }
+    place_obstacles(p, key, row);
+    // Disturbance states.
+    let c = &cfg.current;
+    row.current = if c.enabled {
+        let dir = [c.direction_range_deg[0].to_radians(), c.direction_range_deg[1].to_radians()];
+        [
+            uniform_range(key, s, reset_index::CURRENT, c.speed_range[0], c.speed_range[1]),
+            uniform_range(key, s, reset_index::CURRENT + 1, dir[0], dir[1]),
+        ]
+    } else {
+        [0.0, 0.0]
+    };
+    let ne = &cfg.nav_error;
+    for v in 0..p.nveh {
+        row.nav[v] = if ne.enabled {
+            let i = reset_index::NAV + 3 * v as u32;
+            [
+                ne.sigma_xy * normal(key, s, i),
+                ne.sigma_xy * normal(key, s, i + 1),
+                ne.sigma_psi_deg.to_radians() * normal(key, s, i + 2),
+            ]
+        } else {
+            [0.0; 3]
+        };
+    }
+    // History: as if every vehicle had been at its start pose forever.
+    row.head = 0;
+    for slot in 0..p.ring_len {
+        for v in 0..p.nveh {
+            row.ring[slot * p.nveh + v] = measured(&row.veh[v], &row.nav[v]);
+        }
+    }
+    row.t = 0;
+    row.ep_return.fill(0.0);
+}
+
+/// Draws this episode's obstacles by rejection: `on_path` of them near the line from the leader's
+/// start to the target, the rest anywhere; none within `clearance` of a start pose or the target.
+/// One that finds no place in [`OBSTACLE_TRIES`] attempts is absent (radius 0). Twin: `place_obstacles`.
+fn place_obstacles(p: &EnvParams, key: Key, row: &mut RowState) {
+    let o = &p.cfg.obstacles;
+    let size = p.cfg.env.arena_size;
+    let s = Stream::Reset;
+    let (lx, ly) = (row.veh[0][0], row.veh[0][1]);
+    let (tx, ty) = (row.target[0], row.target[1]);
+    let len = ((tx - lx) * (tx - lx) + (ty - ly) * (ty - ly)).sqrt().max(1e-3);
+    let (ex, ey) = ((tx - lx) / len, (ty - ly) / len);
+    for j in 0..o.count {
+        let mut placed = [0.0f32; 3];
+        for t in 0..OBSTACLE_TRIES {
+            let i = reset_index::OBSTACLE + (j * OBSTACLE_TRIES + t) * 4;
+            let r = uniform_range(key, s, i, o.radius_min, o.radius_max);
+            let (x, y) = if j < o.on_path {
+                let along = uniform_range(key, s, i + 1, 0.25, 0.85) * len;
+                let lat = uniform_range(key, s, i + 2, -o.path_lateral, o.path_lateral);
+                (lx + ex * along - ey * lat, ly + ey * along + ex * lat)
+            } else {
+                (uniform_range(key, s, i + 1, r, size - r), uniform_range(key, s, i + 2, r, size - r))
+            };
+            let clear = |px: f32, py: f32, margin: f32| {
+                let d = ((x - px) * (x - px) + (y - py) * (y - py)).sqrt();
+                d >= r + margin + o.clearance
+            };
+            let mut ok = clear(tx, ty, p.cfg.env.target_radius);
+            for v in 0..p.nveh {
+                ok &= clear(row.veh[v][0], row.veh[v][1], p.cfg.env.shell_radius);
+            }
+            if ok {
+                placed = [x, y, r];
+                break;
+            }
+        }
+        row.obstacles[j as usize] = placed;
+    }
+}
+
+/// True state plus navigation error on x, y, ψ. Twin: `measured`.
+#[inline]
+fn measured(s: &VehicleState, e: &[f32; 3]) -> VehicleState {
+    [s[0] + e[0], s[1] + e[1], s[2] + e[2], s[3], s[4], s[5]]
+}
+
+/// One decision of one row. Returns `(terminated, truncated, events, episode_length)`.
+/// Twin: `step_row` (the body of the step kernel).
+fn step_row(p: &EnvParams, key: Key, row: &mut RowState, act: &[f32], out: RowOut) -> (bool, bool, u32, u32) {
+    let cfg = &p.cfg;
+    let nveh = p.nveh;
+    let dt = cfg.vehicle.dt;
+    let mut inputs = [(0.0f32, 0.0f32); crate::config::MAX_VEHICLES];
+    for v in 0..nveh {
+        inputs[v] = p.limits.action_to_inputs(act[2 * v], act[2 * v + 1]);
+    }
+    let (vc, bc) = (row.current[0], row.current[1]);
+    let ends_on_collision = cfg.env.collision_ends_episode;
+    let mut events = 0u32;
+    let mut failed = 0u32; // bit v: vehicle v collided or left the arena
+    for _ in 0..p.substeps {
+        for v in 0..nveh {
+            row.veh[v] = rk4_step(&p.plant, &row.veh[v], inputs[v].0, inputs[v].1, vc, bc, dt);
+        }
+        row.head = (row.head + 1) % p.ring_len;
+        for v in 0..nveh {
+            row.ring[row.head * nveh + v] = measured(&row.veh[v], &row.nav[v]);
+        }
+        let (ev, fail) = check_events(p, row);
+        events |= ev;
+        failed |= fail;
+        if is_terminal(events, ends_on_collision) {
+            break;
+        }
+    }
+    for v in 0..nveh {
+        row.veh[v][2] = wrap_pi(row.veh[v][2]);
+    }
+    row.t += 1;
+    update_disturbances(p, key, row);
+
+    // Rewards from the true state.
+    let weights = cfg.reward.weights();
+    for v in 0..nveh {
+        let mut terms = [0.0f32; NUM_TERMS];
+        reward_terms(p, row, v, inputs[v], events, failed, &mut terms);
+        let r = total_reward(&terms, &weights);
+        out.reward[v] = r;
+        out.terms[v * NUM_TERMS..(v + 1) * NUM_TERMS].copy_from_slice(&terms);
+        row.ep_return[v] += r;
+    }
+
+    let terminated = is_terminal(events, ends_on_collision);
+    let truncated = !terminated && row.t >= cfg.env.max_steps;
+    if truncated {
+        events |= event::TIME_LIMIT;
+    }
+    observe(p, key, row, out.final_obs);
+    if terminated || truncated {
+        out.episode_return.copy_from_slice(&row.ep_return);
+        let len = row.t;
+        reset_row(p, key, row);
+        observe(p, key, row, out.obs);
+        (terminated, truncated, events, len)
+    } else {
+        out.episode_return.fill(0.0);
+        out.obs.copy_from_slice(out.final_obs);
+        (false, false, events, 0)
+    }
+}
+
+/// Whether the event bits end the episode as a termination. Twin: `is_terminal`.
+#[inline]
+fn is_terminal(events: u32, ends_on_collision: bool) -> bool {
+    let always = event::REACHED | event::LEFT_ARENA;
+    let collision = event::OBSTACLE_COLLISION | event::AUV_COLLISION;
+    events & always != 0 || (ends_on_collision && events & collision != 0)
+}
+
+/// Target, collision and arena checks on the true state; returns event bits and the failed
+/// vehicles as a bit mask. Twin: `check_events`.
+fn check_events(p: &EnvParams, row: &RowState) -> (u32, u32) {
+    let e = &p.cfg.env;
+    let mut ev = 0;
+    let mut failed = 0;
+    let l = &row.veh[0];
+    let (dx, dy) = (row.target[0] - l[0], row.target[1] - l[1]);
+    if dx * dx + dy * dy <= e.target_radius * e.target_radius {
+        ev |= event::REACHED;
+    }
+    for v in 0..p.nveh {
+        let s = &row.veh[v];
+        for o in &row.obstacles {
+            if o[2] > 0.0 {
+                let (ox, oy) = (o[0] - s[0], o[1] - s[1]);
+                let reach = o[2] + e.shell_radius;
+                if ox * ox + oy * oy < reach * reach {
+                    ev |= event::OBSTACLE_COLLISION;
+                    failed |= 1 << v;
+                }
+            }
+        }
+        for w in v + 1..p.nveh {
+            let q = &row.veh[w];
+            let (ax, ay) = (q[0] - s[0], q[1] - s[1]);
+            let reach = 2.0 * e.shell_radius;
+            if ax * ax + ay * ay < reach * reach {
+                ev |= event::AUV_COLLISION;
+                failed |= (1 << v) | (1 << w);
+            }
+        }
+        if s[0] < 0.0 || s[0] > e.arena_size || s[1] < 0.0 || s[1] > e.arena_size {
+            ev |= event::LEFT_ARENA;
+            failed |= 1 << v;
+        }
+    }
+    (ev, failed)
+}
+
+/// First-order Gauss–Markov step `x' = m + φ(x − m) + σ√(1−φ²)·z`. Twin: `gauss_markov_step`.
+#[inline]
+pub fn gauss_markov_step(x: f32, mean: f32, phi: f32, sigma: f32, z: f32) -> f32 {
+    mean + phi * (x - mean) + sigma * (1.0 - phi * phi).sqrt() * z
+}
+
+/// Advances the current (bounded Gauss–Markov speed and direction) and the navigation errors by one
+/// decision interval. Twin: `update_disturbances`.
+fn update_disturbances(p: &EnvParams, key: Key, row: &mut RowState) {
+    let cfg = &p.cfg;
+    let h = cfg.env.decision_interval;
+    let c = &cfg.current;
+    if c.enabled {
+        let phi = (-h / c.time_constant).exp();
+        let (s0, s1) = (c.speed_range[0], c.speed_range[1]);
+        let (d0, d1) = (c.direction_range_deg[0].to_radians(), c.direction_range_deg[1].to_radians());
+        let zs = normal(key, Stream::Current, 0);
+        let zd = normal(key, Stream::Current, 1);
+        row.current[0] = gauss_markov_step(row.current[0], 0.5 * (s0 + s1), phi, c.speed_sigma, zs).clamp(s0, s1);
+        row.current[1] =
+            gauss_markov_step(row.current[1], 0.5 * (d0 + d1), phi, c.direction_sigma_deg.to_radians(), zd).clamp(d0, d1);
+    }
+    let ne = &cfg.nav_error;
+    if ne.enabled {
+        let phi = (-h / ne.time_constant).exp();
+        let sig = [ne.sigma_xy, ne.sigma_xy, ne.sigma_psi_deg.to_radians()];
+        for v in 0..p.nveh {
+            for a in 0..3 {
+                let z = normal(key, Stream::NavError, 3 * v as u32 + a as u32);
+                row.nav[v][a] = gauss_markov_step(row.nav[v][a], 0.0, phi, sig[a], z);
+            }
+        }
+    }
+}
+
+/// Unweighted reward terms of vehicle `v` after the step. Twin: `reward_terms`.
+fn reward_terms(
+    p: &EnvParams,
+    row: &RowState,
+    v: usize,
+    input: (f32, f32),
+    events: u32,
+    failed: u32,
+    terms: &mut [f32; NUM_TERMS],
+) {
+    let cfg = &p.cfg;
+    let e = &cfg.env;
+    let d_safe = cfg.reward.d_safe;
+    let s = &row.veh[v];
+    if v == 0 {
+        let los = (row.target[1] - s[1]).atan2(row.target[0] - s[0]);
+        terms[term::TARGET] = -wrap_pi(los - s[2]).abs();
+        if events & event::REACHED != 0 {
+            terms[term::GOAL] = 1.0;
+        }
+    } else {
+        let par = &row.veh[p.parent[v]];
+        let (d, lam) = formation_geometry(par[0], par[1], par[2], s[0], s[1]);
+        terms[term::DISTANCE] = -((d - p.desired_dist[v]) / p.desired_dist[v]).abs();
+        terms[term::ANGLE] = -wrap_pi(lam - p.desired_angle[v]).abs();
+    }
+    // Obstacles in this vehicle's sonar range (eq. 12), or around the circumcircle (eq. 13).
+    let mut oa = 0.0;
+    if cfg.approach == 1 {
+        for o in &row.obstacles {
+            if o[2] > 0.0 {
+                let d = ((o[0] - s[0]) * (o[0] - s[0]) + (o[1] - s[1]) * (o[1] - s[1])).sqrt();
+                if d - o[2] <= e.detection_range {
+                    oa += avoid_penalty(d, e.shell_radius + d_safe + o[2]);
+                }
+            }
+        }
+    } else if v == 0 {
+        let c = circumcircle((s[0], s[1]), (row.veh[1][0], row.veh[1][1]), (row.veh[2][0], row.veh[2][1]));
+        for o in &row.obstacles {
+            if o[2] > 0.0 {
+                let d_lo = ((o[0] - s[0]) * (o[0] - s[0]) + (o[1] - s[1]) * (o[1] - s[1])).sqrt();
+                if d_lo - o[2] <= e.detection_range {
+                    let d_co = ((o[0] - c.x) * (o[0] - c.x) + (o[1] - c.y) * (o[1] - c.y)).sqrt();
+                    oa += avoid_penalty(d_co, c.r + d_safe + o[2]);
+                }
+            }
+        }
+    }
+    terms[term::OBSTACLE] = oa;
+    let mut ca = 0.0;
+    for w in 0..p.nveh {
+        if w != v {
+            let q = &row.veh[w];
+            let d = ((q[0] - s[0]) * (q[0] - s[0]) + (q[1] - s[1]) * (q[1] - s[1])).sqrt();
+            ca += avoid_penalty(d, 2.0 * (e.shell_radius + d_safe));
+        }
+    }
+    terms[term::COLLISION_AVOID] = ca;
+    terms[term::THRUST] = -input.0.abs() / p.limits.thrust[1];
+    terms[term::RUDDER] = -input.1.abs() / p.limits.rudder_max;
+    if failed & (1 << v) != 0 {
+        terms[term::FAILURE] = -1.0;
+    }
+}
+
+/// Truncated Rayleigh draw of a message delay, in integration steps (0 without delay).
+/// Twin: `delay_substeps`.
+fn delay_substeps(p: &EnvParams, key: Key, link: u32) -> usize {
+    let d = &p.cfg.delay;
+    if !d.enabled {
+        return 0;
+    }
+    let sigma = d.mode;
+    let f_max = 1.0 - (-(d.max * d.max) / (2.0 * sigma * sigma)).exp();
+    let u = uniform01(key, Stream::Delay, link);
+    let tau = sigma * (-2.0 * (1.0 - u * f_max).ln()).sqrt();
+    ((tau / p.cfg.vehicle.dt).round() as usize).min(p.ring_len - 1)
+}
+
+/// Observations of every vehicle (eqs 8–9, or the extended variant) from measured, delayed states,
+/// written into one row of `obs`. Twin: `observe`.
+pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
+    let cfg = &p.cfg;
+    let nveh = p.nveh;
+    let k = p.slots();
+    let ext = cfg.observation == ObservationKind::Extended;
+    let vd = cfg.env.desired_speed;
+    let r_det = cfg.env.detection_range;
+    let now = |v: usize| row.ring[row.head * nveh + v];
+    let ago = |v: usize, lag: usize| row.ring[((row.head + p.ring_len - lag) % p.ring_len) * nveh + v];
+    let mut slots = [SonarSlot::EMPTY; MAX_SLOTS];
+    for v in 0..nveh {
+        let o = &mut obs[p.obs_offset[v]..p.obs_offset[v] + p.obs_dim[v]];
+        let me = now(v);
+        let truth = &row.veh[v];
+        let senses = v == 0 || cfg.approach == 1;
+        if senses {
+            // The sonar measures relative positions: true pose, no navigation error.
+            sense(truth[0], truth[1], truth[2], &row.obstacles, r_det, &mut slots[..k]);
+        }
+        let mut i = 0;
+        let mut push = |x: f32| {
+            o[i] = x;
+            i += 1;
+        };
+        if v == 0 {
+            push(relative_bearing(me[0], me[1], me[2], row.target[0], row.target[1]));
+            push(me[3]);
+            push(me[4]);
+            push(me[5]);
+            for sl in &slots[..k] {
+                push(sl.scaled);
+            }
+            if ext {
+                for sl in &slots[..k] {
+                    push(if sl.filled { sl.bearing.sin() } else { 0.0 });
+                    push(if sl.filled { sl.bearing.cos() } else { 0.0 });
+                }
+                if cfg.approach == 2 {
+                    let f1 = ago(1, delay_substeps(p, key, (nveh + 1) as u32));
+                    let f2 = ago(2, delay_substeps(p, key, (nveh + 2) as u32));
+                    let c = circumcircle((me[0], me[1]), (f1[0], f1[1]), (f2[0], f2[1]));
+                    let (dx, dy) = (c.x - me[0], c.y - me[1]);
+                    let (sp, cp) = me[2].sin_cos();
+                    push((cp * dx + sp * dy) / r_det);
+                    push((-sp * dx + cp * dy) / r_det);
+                    push(c.r / r_det);
+                }
+            }
+        } else {
+            let lead = ago(p.parent[v], delay_substeps(p, key, v as u32));
+            let (d, lam) = formation_geometry(lead[0], lead[1], lead[2], me[0], me[1]);
+            push((d - p.desired_dist[v]) / p.desired_dist[v]);
+            push(wrap_pi(lam - p.desired_angle[v]));
+            push(wrap_pi(lead[2]));
+            push(wrap_pi(me[2]));
+            push(((lead[3] * lead[3] + lead[4] * lead[4]).sqrt() - vd) / vd);
+            push(((me[3] * me[3] + me[4] * me[4]).sqrt() - vd) / vd);
+            if senses {
+                for sl in &slots[..k] {
+                    push(sl.scaled);
+                }
+            }
+            if ext {
+                push(me[4]);
+                push(me[5]);
+                push(wrap_pi(lead[2] - me[2]));
+                if senses {
+                    for sl in &slots[..k] {
+                        push(if sl.filled { sl.bearing.sin() } else { 0.0 });
+                        push(if sl.filled { sl.bearing.cos() } else { 0.0 });
+                    }
+                }
+            }
+        }
+        debug_assert_eq!(i, p.obs_dim[v]);
+    }
+}
+
+/// Uniform random actions in `[-1, 1]` for every row and vehicle at `step` (the random policy of
+/// `trainer rollout` and the benchmarks). Twin: none needed (host-side policy).
+pub fn random_actions(seed: u64, step: u32, n: usize, nveh: usize, out: &mut [f32]) {
+    for i in 0..n {
+        let key = Key::new(seed, i as u32, step);
+        for j in 0..nveh * 2 {
+            out[i * nveh * 2 + j] = 2.0 * uniform01(key, Stream::RandomPolicy, j as u32) - 1.0;
+        }
+    }
+}

@@ -1,0 +1,25 @@
+//! shoal: a batched simulator and (to come) GPU-batched TD3 trainer for leader–follower formations
+//! of REMUS AUVs, after Hadi, Khosravi & Sarhadi, "Adaptive formation motion planning and control of
+//! autonomous underwater vehicles using deep reinforcement learning".
+//!
+//! Modules:
+//! - [`config`]: the run configuration, its defaults, TOML loading and validation.
+//! - [`error`]: errors for people (one line, exit code 2).
+//! - [`rng`]: the counter-based generator shared with the WGSL kernels.
+//! - [`vehicle`]: the REMUS 3-DOF plant, ocean current, RK4.
+//! - [`geometry`]: angle wrapping, formation geometry, circumcircle, sonar slots.
+//! - [`reward`]: the reward terms of eqs 11–19.
+//! - [`env`]: the batched CPU reference environment.
+//! - [`simulate`]: the open-loop single-vehicle simulator behind `trainer simulate`.
+//! - [`rollout`]: a batched rollout with a random policy behind `trainer rollout`.
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod env;
+pub mod error;
+pub mod geometry;
+pub mod reward;
+pub mod rng;
+pub mod rollout;
+pub mod simulate;
+pub mod vehicle;

@@ -1,0 +1,169 @@
+//! `trainer`: the command line of shoal. Raw flags are parsed here (clap); resolving them against
+//! the config file and the defaults happens in `Config::resolve`. Every input error prints one line
+//! and exits with code 2.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use shoal::config::{Config, ObservationKind, Overrides};
+use shoal::error::{INPUT_ERROR_EXIT, InputError};
+use shoal::simulate;
+use shoal::vehicle::Preset;
+
+#[derive(Parser)]
+#[command(name = "trainer", version, about = "Batched formation simulator and TD3 trainer for REMUS AUVs")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// One vehicle, open loop, from rest at the origin: CSV inputs in, CSV trajectory out.
+    Simulate {
+        /// Input schedule: rows `t_end,x_prop,rudder_deg` (header optional).
+        #[arg(long)]
+        actions: PathBuf,
+        /// Coefficient set.
+        #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
+        preset: PresetArg,
+        /// Integration step, s.
+        #[arg(long, default_value_t = 0.1)]
+        dt: f32,
+        /// Constant current `SPEED,DIR_DEG` (m/s; direction it flows toward, degrees counter-clockwise from +x).
+        #[arg(long)]
+        current: Option<String>,
+        /// Output file (stdout without it).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Steps a batch of formations with a random policy and reports throughput and episode ends.
+    Rollout {
+        /// Config file (TOML); the embedded default without it.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Formations stepped together.
+        #[arg(long)]
+        envs: Option<u32>,
+        /// Batched steps.
+        #[arg(long, default_value_t = 400)]
+        steps: u32,
+        /// Run seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Obstacle-avoidance approach, 1 or 2.
+        #[arg(long)]
+        approach: Option<u8>,
+        /// Observation variant.
+        #[arg(long, value_enum)]
+        observation: Option<ObservationArg>,
+        /// Worker threads (0 = one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Also write the resolved configuration to this file.
+        #[arg(long)]
+        write_config: Option<PathBuf>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PresetArg {
+    Paper,
+    Prestero,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ObservationArg {
+    Paper,
+    Extended,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(INPUT_ERROR_EXIT as u8)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), InputError> {
+    let command = cli.command.unwrap_or(Command::Rollout {
+        config: None,
+        envs: None,
+        steps: 400,
+        seed: None,
+        approach: None,
+        observation: None,
+        threads: 0,
+        write_config: None,
+    });
+    match command {
+        Command::Simulate { actions, preset, dt, current, out } => {
+            if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
+                return Err(InputError::new(format!("--dt: must be in (0, 1] s (got {dt})")));
+            }
+            let preset = match preset {
+                PresetArg::Paper => Preset::Paper,
+                PresetArg::Prestero => Preset::Prestero,
+            };
+            let current = current.as_deref().map(simulate::parse_current).transpose()?.unwrap_or((0.0, 0.0));
+            let schedule = simulate::read_schedule(&actions)?;
+            let traj = simulate::simulate(&simulate::plant_of(preset), &schedule, dt, current);
+            if let Some(path) = traj.iter().find(|(_, s)| s.iter().any(|x| !x.is_finite())) {
+                return Err(InputError::new(format!("{}: state became non-finite at t = {} s", actions.display(), path.0)));
+            }
+            write_output(out.as_ref(), &traj)
+        }
+        Command::Rollout { config, envs, steps, seed, approach, observation, threads, write_config } => {
+            let overrides = Overrides {
+                seed,
+                approach,
+                envs,
+                observation: observation.map(|o| match o {
+                    ObservationArg::Paper => ObservationKind::Paper,
+                    ObservationArg::Extended => ObservationKind::Extended,
+                }),
+            };
+            let cfg = Config::resolve(config.as_deref(), &overrides)?;
+            if let Some(p) = write_config {
+                write_atomic(&p, cfg.to_toml().as_bytes())?;
+            }
+            let stats = shoal::rollout::run(&cfg, steps, threads)?;
+            println!("{stats}");
+            Ok(())
+        }
+    }
+}
+
+fn write_output(out: Option<&PathBuf>, traj: &[(f32, shoal::vehicle::VehicleState)]) -> Result<(), InputError> {
+    match out {
+        None => {
+            let stdout = std::io::stdout();
+            let mut lock = stdout.lock();
+            simulate::write_csv(&mut lock, traj).and_then(|_| lock.flush()).or_else(|e| {
+                // A closed pipe (e.g. `| head`) is not an error of ours.
+                if e.kind() == std::io::ErrorKind::BrokenPipe { Ok(()) } else { Err(e) }
+            })
+        }
+        .map_err(|e| InputError::new(format!("stdout: {e}"))),
+        Some(path) => {
+            let mut buf = Vec::new();
+            simulate::write_csv(&mut buf, traj).expect("writing to memory");
+            write_atomic(path, &buf)
+        }
+    }
+}
+
+/// Writes through a temporary file and a rename, so an existing file is never left half-written.
+fn write_atomic(path: &PathBuf, bytes: &[u8]) -> Result<(), InputError> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| InputError::new(format!("{}: cannot write: {e}", path.display())))
+}
