@@ -290,6 +290,27 @@ impl BatchedEnv {
         &self.rows
     }
 
+    /// Mutable per-row state, for named scenarios and tests that pose a situation by hand. Call
+    /// [`BatchedEnv::refresh_obs`] afterwards if the next decision must see the change.
+    pub fn rows_mut(&mut self) -> &mut [RowState] {
+        &mut self.rows
+    }
+
+    /// Recomputes every row's observation from its state (after `rows_mut` edits); the history
+    /// is refilled with the current measured states, as at a reset.
+    pub fn refresh_obs(&mut self) {
+        let p = &self.params;
+        let k = self.step;
+        let rows = (&mut self.rows[..], self.out.obs.par_chunks_mut(p.obs_row));
+        self.pool.install(|| {
+            rows.into_par_iter().enumerate().for_each(|(i, (row, obs))| {
+                fill_history(p, row);
+                observe(p, Key::new(p.cfg.seed, i as u32, k), row, obs);
+            })
+        });
+        self.out.final_obs.copy_from_slice(&self.out.obs);
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.rows.len()
@@ -396,13 +417,7 @@ pub fn reset_row(p: &EnvParams, key: Key, row: &mut RowState) {
             [0.0; 3]
         };
     }
-    // History: as if every vehicle had been at its start pose forever.
-    row.head = 0;
-    for slot in 0..p.ring_len {
-        for v in 0..p.nveh {
-            row.ring[slot * p.nveh + v] = measured(&row.veh[v], &row.nav[v]);
-        }
-    }
+    fill_history(p, row);
     row.t = 0;
     row.ep_return.fill(0.0);
 }
@@ -444,6 +459,16 @@ fn place_obstacles(p: &EnvParams, key: Key, row: &mut RowState) {
             }
         }
         row.obstacles[j as usize] = placed;
+    }
+}
+
+/// Fills the history as if every vehicle had always been where it is now. Twin: `fill_history`.
+fn fill_history(p: &EnvParams, row: &mut RowState) {
+    row.head = 0;
+    for slot in 0..p.ring_len {
+        for v in 0..p.nveh {
+            row.ring[slot * p.nveh + v] = measured(&row.veh[v], &row.nav[v]);
+        }
     }
 }
 
