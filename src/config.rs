@@ -572,6 +572,20 @@ mod tests {
     }
 
     #[test]
+    fn every_shipped_config_loads() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+        let mut n = 0;
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                Config::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+                n += 1;
+            }
+        }
+        assert!(n >= 5, "default, approach1, approach2, smoke, five_vehicles: found {n}");
+    }
+
+    #[test]
     fn partial_file_keeps_other_defaults() {
         let cfg = Config::from_toml("approach = 2\n[env]\nmax_steps = 100\n", "p.toml").unwrap();
         assert_eq!(cfg.approach, 2);

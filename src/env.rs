@@ -35,6 +35,9 @@ pub mod event {
     pub const LEFT_ARENA: u32 = 8;
     /// The episode hit its time limit (truncation).
     pub const TIME_LIMIT: u32 = 16;
+    /// A vehicle's state became NaN or infinite; the row is terminated and reset, and callers
+    /// must stop with an error naming the row (see `rollout::run`).
+    pub const NONFINITE: u32 = 32;
 }
 
 /// Sub-ranges of the reset stream's draw indices (`purpose << 16 | local`).
@@ -546,7 +549,7 @@ fn step_row(p: &EnvParams, key: Key, row: &mut RowState, act: &[f32], out: RowOu
 /// Whether the event bits end the episode as a termination. Twin: `is_terminal`.
 #[inline]
 fn is_terminal(events: u32, ends_on_collision: bool) -> bool {
-    let always = event::REACHED | event::LEFT_ARENA;
+    let always = event::REACHED | event::LEFT_ARENA | event::NONFINITE;
     let collision = event::OBSTACLE_COLLISION | event::AUV_COLLISION;
     events & always != 0 || (ends_on_collision && events & collision != 0)
 }
@@ -564,6 +567,10 @@ fn check_events(p: &EnvParams, row: &RowState) -> (u32, u32) {
     }
     for v in 0..p.nveh {
         let s = &row.veh[v];
+        if !s.iter().all(|x| x.is_finite()) {
+            ev |= event::NONFINITE;
+            failed |= 1 << v;
+        }
         for o in &row.obstacles {
             if o[2] > 0.0 {
                 let (ox, oy) = (o[0] - s[0], o[1] - s[1]);

@@ -49,6 +49,14 @@ pub fn run(cfg: &Config, steps: u32, threads: usize) -> Result<RolloutStats, Inp
     for k in 1..=steps {
         random_actions(cfg.seed, k, n, nveh, &mut actions);
         let out = env.step(&actions);
+        if let Some(i) = out.events.iter().position(|e| e & event::NONFINITE != 0) {
+            return Err(InputError::new(format!(
+                "non-finite vehicle state in env {i} at step {k}: the physics diverged (check vehicle.dt and the coefficients)"
+            )));
+        }
+        if let Some(i) = out.reward.iter().position(|r| !r.is_finite()) {
+            return Err(InputError::new(format!("non-finite reward of env {} vehicle {} at step {k}", i / nveh, i % nveh)));
+        }
         for i in 0..n {
             if !(out.terminated[i] || out.truncated[i]) {
                 continue;
@@ -63,9 +71,6 @@ pub fn run(cfg: &Config, steps: u32, threads: usize) -> Result<RolloutStats, Inp
             len_sum += out.episode_length[i] as u64;
             for v in 0..nveh {
                 st.mean_return[v] += out.episode_return[i * nveh + v] as f64;
-            }
-            if !out.reward.iter().all(|r| r.is_finite()) {
-                return Err(InputError::new(format!("non-finite reward at step {k}, env {i}")));
             }
         }
     }

@@ -1,0 +1,174 @@
+//! Every reward term of eqs 11–19 computed by the environment on a hand-posed formation, checked
+//! against values worked out by hand, for both approaches, plus the degenerate (collinear)
+//! formation and the five-vehicle tree in which a follower leads followers.
+
+use std::f32::consts::PI;
+
+use shoal::config::Config;
+use shoal::env::BatchedEnv;
+use shoal::reward::{NUM_TERMS, term};
+
+/// f32 trig/sqrt on ~250 m coordinates, and the 0.75 m the formation moves during the step.
+const TOL: f32 = 2e-3;
+
+/// Leader at (250, 250) heading +y at 1.5 m/s, F1 and F2 exactly on their 25 m / ±150° slots,
+/// target straight ahead, one obstacle of radius 14 m 18 m to the leader's right.
+fn posed(cfg: &Config) -> BatchedEnv {
+    let mut env = BatchedEnv::new(cfg, 1, 1).unwrap();
+    let row = &mut env.rows_mut()[0];
+    let l = [250.0f32, 250.0];
+    let h = PI / 2.0;
+    row.veh[0] = [l[0], l[1], h, 1.5, 0.0, 0.0];
+    for (v, lam) in [(1, 150f32.to_radians()), (2, -150f32.to_radians())] {
+        row.veh[v] = [l[0] + 25.0 * (h + lam).cos(), l[1] + 25.0 * (h + lam).sin(), h, 1.5, 0.0, 0.0];
+    }
+    row.target = [250.0, 500.0];
+    row.obstacles.fill([0.0; 3]);
+    row.obstacles[0] = [268.0, 250.0, 14.0];
+    env.refresh_obs();
+    env
+}
+
+/// Cruise thrust 3.64 N (a = (3.64 − 8)/5), zero rudder, for every vehicle.
+fn cruise(nveh: usize) -> Vec<f32> {
+    (0..nveh * 2).map(|j| if j % 2 == 0 { (3.64 - 8.0) / 5.0 } else { 0.0 }).collect()
+}
+
+fn terms_of(env: &BatchedEnv, v: usize) -> [f32; NUM_TERMS] {
+    let t = &env.output().terms[v * NUM_TERMS..(v + 1) * NUM_TERMS];
+    t.try_into().unwrap()
+}
+
+#[test]
+fn approach_1_terms_match_hand_computation() {
+    let cfg = Config::default();
+    let mut env = posed(&cfg);
+    env.step(&cruise(3));
+    let y = env.rows()[0].veh[0][1]; // the leader moved straight ahead during the step
+    assert!(y > 250.5 && y < 251.0, "leader moved to y = {y}");
+    let l = terms_of(&env, 0);
+    // Eq. 11: target dead ahead.
+    assert!(l[term::TARGET].abs() < TOL);
+    // Eq. 12: d_LO = √(18² + (y−250)²), d_avoid = 0.5 + 5 + 14.
+    let d = (18f32.powi(2) + (y - 250.0).powi(2)).sqrt();
+    assert!((l[term::OBSTACLE] - (d - 19.5)).abs() < TOL, "{} vs {}", l[term::OBSTACLE], d - 19.5);
+    // Eq. 14: followers are 25 m away, beyond 2·(0.5 + 5) = 11 m.
+    assert_eq!(l[term::COLLISION_AVOID], 0.0);
+    // Eq. 15, normalised: −3.64/13 and 0.
+    assert!((l[term::THRUST] + 3.64 / 13.0).abs() < 1e-5);
+    assert_eq!(l[term::RUDDER], 0.0);
+    assert_eq!([l[term::DISTANCE], l[term::ANGLE], l[term::GOAL], l[term::FAILURE]], [0.0; 4]);
+    // Followers: on their slots (eqs 17–18) and F2 (at (262.5, 228.3)) outside the obstacle's d_avoid.
+    for v in [1, 2] {
+        let f = terms_of(&env, v);
+        assert!(f[term::DISTANCE].abs() < TOL && f[term::ANGLE].abs() < TOL, "F{v}: {f:?}");
+        assert_eq!(f[term::TARGET], 0.0);
+        assert_eq!(f[term::OBSTACLE], 0.0);
+    }
+    // Eq. 16: the weighted sum.
+    let w = cfg.reward.weights();
+    let want: f32 = (0..NUM_TERMS).map(|k| w[k] * l[k]).sum();
+    assert!((env.output().reward[0] - want).abs() < 1e-5);
+}
+
+#[test]
+fn approach_2_leader_is_rewarded_on_the_circumcircle() {
+    let mut cfg = Config::default();
+    cfg.approach = 2;
+    let mut env = posed(&cfg);
+    env.step(&cruise(3));
+    let y = env.rows()[0].veh[0][1];
+    // Equilateral triangle of side 25: centre 25/√3 behind the leader, R = 25/√3.
+    let r = 25.0 / 3f32.sqrt();
+    let (cx, cy) = (250.0, y - r);
+    let d_co = ((268.0 - cx) * (268.0f32 - cx) + (250.0 - cy) * (250.0 - cy)).sqrt();
+    let want = -((r + 5.0 + 14.0) - d_co);
+    let l = terms_of(&env, 0);
+    assert!((l[term::OBSTACLE] - want).abs() < TOL, "{} vs {want}", l[term::OBSTACLE]);
+    for v in [1, 2] {
+        assert_eq!(terms_of(&env, v)[term::OBSTACLE], 0.0, "approach 2 followers have no obstacle term");
+    }
+}
+
+#[test]
+fn formation_errors_are_scaled_distance_and_wrapped_angle() {
+    let cfg = Config::default();
+    let mut env = posed(&cfg);
+    // Move F1 to 30 m straight behind the leader: e_d = 5/25, angle error 180° − 150° = 30°.
+    env.rows_mut()[0].veh[1] = [250.0, 220.0, PI / 2.0, 1.5, 0.0, 0.0];
+    env.refresh_obs();
+    env.step(&cruise(3));
+    let f = terms_of(&env, 1);
+    assert!((f[term::DISTANCE] + 0.2).abs() < TOL, "{}", f[term::DISTANCE]);
+    assert!((f[term::ANGLE] + 30f32.to_radians()).abs() < TOL, "{}", f[term::ANGLE]);
+    // The observation (eq. 9) carries the signed errors.
+    let p = env.params().clone();
+    let o = env.output().obs_of(&p, 0, 1);
+    assert!((o[0] - 0.2).abs() < TOL, "e_d {}", o[0]);
+    assert!((o[1] - (-PI - 150f32.to_radians() + 2.0 * PI)).abs() < TOL, "e_A {}", o[1]);
+}
+
+#[test]
+fn auvs_inside_the_safety_distance_are_penalised_and_collisions_fail() {
+    let cfg = Config::default();
+    let mut env = posed(&cfg);
+    // F2 6 m to the right of F1: inside 2·(0.5 + 5) = 11 m, so each gets −(11 − 6) = −5.
+    let f1 = env.rows()[0].veh[1];
+    env.rows_mut()[0].veh[2] = [f1[0] + 6.0, f1[1], f1[2], 1.5, 0.0, 0.0];
+    env.refresh_obs();
+    env.step(&cruise(3));
+    let (a, b) = (terms_of(&env, 1), terms_of(&env, 2));
+    assert!((a[term::COLLISION_AVOID] + 5.0).abs() < TOL && (b[term::COLLISION_AVOID] + 5.0).abs() < TOL);
+    assert_eq!(a[term::FAILURE], 0.0);
+    // Shells overlapping (0.8 m apart < 1 m): both fail and the episode terminates.
+    let mut env = posed(&cfg);
+    let f1 = env.rows()[0].veh[1];
+    env.rows_mut()[0].veh[2] = [f1[0] + 0.8, f1[1], f1[2], 1.5, 0.0, 0.0];
+    env.refresh_obs();
+    let out = env.step(&cruise(3)).clone();
+    assert!(out.terminated[0]);
+    assert_eq!(out.terms[NUM_TERMS + term::FAILURE], -1.0);
+    assert_eq!(out.terms[2 * NUM_TERMS + term::FAILURE], -1.0);
+    assert_eq!(out.terms[term::FAILURE], 0.0, "the leader did not collide");
+}
+
+#[test]
+fn collinear_formation_gives_finite_rewards_and_observations() {
+    let mut cfg = Config::default();
+    cfg.approach = 2;
+    cfg.observation = shoal::config::ObservationKind::Extended;
+    let mut env = posed(&cfg);
+    {
+        let row = &mut env.rows_mut()[0];
+        row.veh[1] = [230.0, 250.0, PI / 2.0, 1.5, 0.0, 0.0];
+        row.veh[2] = [240.0, 250.0, PI / 2.0, 1.5, 0.0, 0.0];
+    }
+    env.refresh_obs();
+    assert!(env.output().obs.iter().all(|x| x.is_finite()));
+    let out = env.step(&cruise(3));
+    assert!(out.reward.iter().all(|r| r.is_finite()) && out.obs.iter().all(|x| x.is_finite()));
+    assert!(out.terms[term::OBSTACLE] < 0.0, "the enclosing circle still sees the obstacle");
+}
+
+#[test]
+fn five_vehicle_tree_measures_each_follower_against_its_own_leader() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/five_vehicles.toml");
+    let cfg = Config::from_file(std::path::Path::new(path)).unwrap();
+    assert_eq!(cfg.num_vehicles(), 5);
+    let mut env = BatchedEnv::new(&cfg, 1, 1).unwrap();
+    assert_eq!(env.params().parent, vec![0, 0, 0, 1, 2]);
+    // Put F3 exactly on its slot behind-left of F1 (which is off its own slot).
+    let h = PI / 2.0;
+    let f1 = env.rows()[0].veh[1];
+    let b = h + 150f32.to_radians();
+    env.rows_mut()[0].veh[3] = [f1[0] + 25.0 * b.cos(), f1[1] + 25.0 * b.sin(), h, 0.0, 0.0, 0.0];
+    env.refresh_obs();
+    let p = env.params().clone();
+    let o3 = env.output().obs_of(&p, 0, 3).to_vec();
+    let o1 = env.output().obs_of(&p, 0, 1).to_vec();
+    assert!(o3[0].abs() < 1e-4 && o3[1].abs() < 1e-4, "F3 on its slot relative to F1: {o3:?}");
+    assert!(o1[0].abs() > 0.1, "F1 is not on its slot relative to the leader: {o1:?}");
+    let out = env.step(&vec![0.0; 10]);
+    assert_eq!(out.reward.len(), 5);
+    assert!(out.reward.iter().all(|r| r.is_finite()));
+}
