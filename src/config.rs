@@ -107,7 +107,12 @@ pub struct VehicleConfig {
 
 impl Default for VehicleConfig {
     fn default() -> Self {
-        VehicleConfig { preset: Preset::Paper, dt: 0.1, x_g: 0.0, y_g: 0.0 }
+        VehicleConfig {
+            preset: Preset::Paper,
+            dt: 0.1,
+            x_g: 0.0,
+            y_g: 0.0,
+        }
     }
 }
 
@@ -207,8 +212,20 @@ impl Default for FormationConfig {
             leader_start: [250.0, 250.0],
             start_heading_deg: 90.0,
             followers: vec![
-                FollowerConfig { leader: 0, side: Side::Left, distance: 25.0, angle_deg: 150.0, start: [220.0, 220.0] },
-                FollowerConfig { leader: 0, side: Side::Right, distance: 25.0, angle_deg: 150.0, start: [280.0, 220.0] },
+                FollowerConfig {
+                    leader: 0,
+                    side: Side::Left,
+                    distance: 25.0,
+                    angle_deg: 150.0,
+                    start: [220.0, 220.0],
+                },
+                FollowerConfig {
+                    leader: 0,
+                    side: Side::Right,
+                    distance: 25.0,
+                    angle_deg: 150.0,
+                    start: [280.0, 220.0],
+                },
             ],
         }
     }
@@ -232,7 +249,13 @@ pub struct FollowerConfig {
 
 impl Default for FollowerConfig {
     fn default() -> Self {
-        FollowerConfig { leader: 0, side: Side::Left, distance: 25.0, angle_deg: 150.0, start: [220.0, 220.0] }
+        FollowerConfig {
+            leader: 0,
+            side: Side::Left,
+            distance: 25.0,
+            angle_deg: 150.0,
+            start: [220.0, 220.0],
+        }
     }
 }
 
@@ -292,7 +315,11 @@ pub struct DelayConfig {
 
 impl Default for DelayConfig {
     fn default() -> Self {
-        DelayConfig { enabled: false, mode: 0.1, max: 1.2 }
+        DelayConfig {
+            enabled: false,
+            mode: 0.1,
+            max: 1.2,
+        }
     }
 }
 
@@ -312,21 +339,30 @@ pub struct NavErrorConfig {
 
 impl Default for NavErrorConfig {
     fn default() -> Self {
-        NavErrorConfig { enabled: false, sigma_xy: 1.0, sigma_psi_deg: 2.0, time_constant: 20.0 }
+        NavErrorConfig {
+            enabled: false,
+            sigma_xy: 1.0,
+            sigma_psi_deg: 2.0,
+            time_constant: 20.0,
+        }
     }
 }
 
 impl Config {
     /// Parses TOML text; `origin` names the source in error messages.
     pub fn from_toml(text: &str, origin: &str) -> Result<Config, InputError> {
-        let value: toml::Table = text.parse().map_err(|e: toml::de::Error| toml_error(origin, text, &e))?;
-        let schema = match toml::Value::try_from(Config::default()).expect("default config serialises") {
-            toml::Value::Table(t) => t,
-            _ => unreachable!("a struct serialises to a table"),
-        };
+        let value: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| toml_error(origin, text, &e))?;
+        let schema =
+            match toml::Value::try_from(Config::default()).expect("default config serialises") {
+                toml::Value::Table(t) => t,
+                _ => unreachable!("a struct serialises to a table"),
+            };
         check_keys(&value, &schema, "", origin)?;
         let cfg: Config = toml::from_str(text).map_err(|e| toml_error(origin, text, &e))?;
-        cfg.validate().map_err(|(key, msg)| InputError::new(format!("{origin}: key `{key}`: {msg}")))?;
+        cfg.validate()
+            .map_err(|(key, msg)| InputError::new(format!("{origin}: key `{key}`: {msg}")))?;
         Ok(cfg)
     }
 
@@ -340,7 +376,8 @@ impl Config {
 
     /// The embedded default configuration.
     pub fn embedded() -> Config {
-        Config::from_toml(EMBEDDED_DEFAULT, "<embedded configs/default.toml>").expect("embedded default is valid")
+        Config::from_toml(EMBEDDED_DEFAULT, "<embedded configs/default.toml>")
+            .expect("embedded default is valid")
     }
 
     /// Checks every value against its allowed range; `Err((key, message))` names the first offender.
@@ -356,40 +393,111 @@ impl Config {
         range("vehicle.dt", v.dt as f64, 1e-3, 1.0)?;
         range("vehicle.x_g", v.x_g as f64, -0.5, 0.5)?;
         range("vehicle.y_g", v.y_g as f64, -0.5, 0.5)?;
-        range("env.decision_interval", e.decision_interval as f64, v.dt as f64, 10.0)?;
+        range(
+            "env.decision_interval",
+            e.decision_interval as f64,
+            v.dt as f64,
+            10.0,
+        )?;
         let ratio = e.decision_interval / v.dt;
         if (ratio - ratio.round()).abs() > 1e-3 {
             return Err((
                 "env.decision_interval".into(),
-                format!("must be a whole multiple of vehicle.dt = {} s (got {} s)", v.dt, e.decision_interval),
+                format!(
+                    "must be a whole multiple of vehicle.dt = {} s (got {} s)",
+                    v.dt, e.decision_interval
+                ),
             ));
         }
         range("env.max_steps", e.max_steps as f64, 1.0, 1e7)?;
         range("env.arena_size", e.arena_size as f64, 10.0, 1e5)?;
-        range("env.target_radius", e.target_radius as f64, 0.1, e.arena_size as f64 / 4.0)?;
+        range(
+            "env.target_radius",
+            e.target_radius as f64,
+            0.1,
+            e.arena_size as f64 / 4.0,
+        )?;
         range("env.shell_radius", e.shell_radius as f64, 0.01, 10.0)?;
-        range("env.detection_range", e.detection_range as f64, 1.0, e.arena_size as f64)?;
-        range("env.obstacle_slots", e.obstacle_slots as f64, 1.0, crate::geometry::MAX_SLOTS as f64)?;
+        range(
+            "env.detection_range",
+            e.detection_range as f64,
+            1.0,
+            e.arena_size as f64,
+        )?;
+        range(
+            "env.obstacle_slots",
+            e.obstacle_slots as f64,
+            1.0,
+            crate::geometry::MAX_SLOTS as f64,
+        )?;
         range("env.desired_speed", e.desired_speed as f64, 0.1, 3.0)?;
         range("env.start_jitter", e.start_jitter as f64, 0.0, 50.0)?;
         range("obstacles.count", o.count as f64, 0.0, MAX_OBSTACLES as f64)?;
-        range("obstacles.radius_min", o.radius_min as f64, 0.1, e.arena_size as f64 / 4.0)?;
-        range("obstacles.radius_max", o.radius_max as f64, o.radius_min as f64, e.arena_size as f64 / 4.0)?;
+        range(
+            "obstacles.radius_min",
+            o.radius_min as f64,
+            0.1,
+            e.arena_size as f64 / 4.0,
+        )?;
+        range(
+            "obstacles.radius_max",
+            o.radius_max as f64,
+            o.radius_min as f64,
+            e.arena_size as f64 / 4.0,
+        )?;
         range("obstacles.on_path", o.on_path as f64, 0.0, o.count as f64)?;
-        range("obstacles.path_lateral", o.path_lateral as f64, 0.0, e.arena_size as f64)?;
-        range("obstacles.clearance", o.clearance as f64, 0.0, e.arena_size as f64)?;
-        range("formation.followers (count)", f.followers.len() as f64, 1.0, MAX_VEHICLES as f64 - 1.0)?;
+        range(
+            "obstacles.path_lateral",
+            o.path_lateral as f64,
+            0.0,
+            e.arena_size as f64,
+        )?;
+        range(
+            "obstacles.clearance",
+            o.clearance as f64,
+            0.0,
+            e.arena_size as f64,
+        )?;
+        range(
+            "formation.followers (count)",
+            f.followers.len() as f64,
+            1.0,
+            MAX_VEHICLES as f64 - 1.0,
+        )?;
         if self.approach == 2 && nveh < 3 {
-            return Err(("approach".into(), "approach 2 needs at least two followers (its circumcircle)".into()));
+            return Err((
+                "approach".into(),
+                "approach 2 needs at least two followers (its circumcircle)".into(),
+            ));
         }
         let a = e.arena_size as f64;
-        range("formation.leader_start[0]", f.leader_start[0] as f64, 0.0, a)?;
-        range("formation.leader_start[1]", f.leader_start[1] as f64, 0.0, a)?;
-        range("formation.start_heading_deg", f.start_heading_deg as f64, -360.0, 360.0)?;
+        range(
+            "formation.leader_start[0]",
+            f.leader_start[0] as f64,
+            0.0,
+            a,
+        )?;
+        range(
+            "formation.leader_start[1]",
+            f.leader_start[1] as f64,
+            0.0,
+            a,
+        )?;
+        range(
+            "formation.start_heading_deg",
+            f.start_heading_deg as f64,
+            -360.0,
+            360.0,
+        )?;
         for (i, fc) in f.followers.iter().enumerate() {
             let k = format!("formation.followers[{i}]");
             range(&format!("{k}.leader"), fc.leader as f64, 0.0, i as f64)?;
-            range(&format!("{k}.distance"), fc.distance as f64, 2.0 * e.shell_radius as f64, a / 2.0)?;
+            range(
+                &format!("{k}.distance"),
+                fc.distance as f64,
+                2.0 * e.shell_radius as f64,
+                a / 2.0,
+            )?;
             range(&format!("{k}.angle_deg"), fc.angle_deg as f64, 0.0, 180.0)?;
             range(&format!("{k}.start[0]"), fc.start[0] as f64, 0.0, a)?;
             range(&format!("{k}.start[1]"), fc.start[1] as f64, 0.0, a)?;
@@ -400,8 +508,18 @@ impl Config {
         range("reward.d_safe", r.d_safe as f64, 0.0, 100.0)?;
         let c = &self.current;
         range("current.speed_range[0]", c.speed_range[0] as f64, 0.0, 3.0)?;
-        range("current.speed_range[1]", c.speed_range[1] as f64, c.speed_range[0] as f64, 3.0)?;
-        range("current.direction_range_deg[0]", c.direction_range_deg[0] as f64, -360.0, 360.0)?;
+        range(
+            "current.speed_range[1]",
+            c.speed_range[1] as f64,
+            c.speed_range[0] as f64,
+            3.0,
+        )?;
+        range(
+            "current.direction_range_deg[0]",
+            c.direction_range_deg[0] as f64,
+            -360.0,
+            360.0,
+        )?;
         range(
             "current.direction_range_deg[1]",
             c.direction_range_deg[1] as f64,
@@ -410,7 +528,12 @@ impl Config {
         )?;
         range("current.time_constant", c.time_constant as f64, 1e-3, 1e6)?;
         range("current.speed_sigma", c.speed_sigma as f64, 0.0, 3.0)?;
-        range("current.direction_sigma_deg", c.direction_sigma_deg as f64, 0.0, 360.0)?;
+        range(
+            "current.direction_sigma_deg",
+            c.direction_sigma_deg as f64,
+            0.0,
+            360.0,
+        )?;
         let d = &self.delay;
         range("delay.mode", d.mode as f64, 1e-3, 10.0)?;
         range("delay.max", d.max as f64, d.mode as f64, 10.0)?;
@@ -459,8 +582,12 @@ impl Config {
         if let Some(v) = o.observation {
             cfg.observation = v;
         }
-        let origin = file.map_or("<embedded default>".to_string(), |p| p.display().to_string());
-        cfg.validate().map_err(|(key, msg)| InputError::new(format!("{origin} + flags: key `{key}`: {msg}")))?;
+        let origin = file.map_or("<embedded default>".to_string(), |p| {
+            p.display().to_string()
+        });
+        cfg.validate().map_err(|(key, msg)| {
+            InputError::new(format!("{origin} + flags: key `{key}`: {msg}"))
+        })?;
         Ok(cfg)
     }
 
@@ -474,14 +601,26 @@ fn range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), (String, String)
     if value.is_finite() && value >= lo && value <= hi {
         Ok(())
     } else {
-        Err((key.to_string(), format!("must be in [{lo}, {hi}] (got {value})")))
+        Err((
+            key.to_string(),
+            format!("must be in [{lo}, {hi}] (got {value})"),
+        ))
     }
 }
 
 /// Rejects keys the schema does not have, naming the full dotted key.
-fn check_keys(value: &toml::Table, schema: &toml::Table, prefix: &str, origin: &str) -> Result<(), InputError> {
+fn check_keys(
+    value: &toml::Table,
+    schema: &toml::Table,
+    prefix: &str,
+    origin: &str,
+) -> Result<(), InputError> {
     for (k, v) in value {
-        let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        let path = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
         let Some(s) = schema.get(k) else {
             let mut known: Vec<&str> = schema.keys().map(String::as_str).collect();
             known.sort_unstable();
@@ -509,19 +648,28 @@ fn check_keys(value: &toml::Table, schema: &toml::Table, prefix: &str, origin: &
 
 /// Turns a TOML error into one line: file, line, dotted key where it can be found, message.
 fn toml_error(origin: &str, text: &str, e: &toml::de::Error) -> InputError {
-    let msg = e.message().lines().next().unwrap_or("invalid TOML").to_string();
+    let msg = e
+        .message()
+        .lines()
+        .next()
+        .unwrap_or("invalid TOML")
+        .to_string();
     let Some(span) = e.span() else {
         return InputError::new(format!("{origin}: {msg}"));
     };
     let line_no = text[..span.start.min(text.len())].matches('\n').count();
     let lines: Vec<&str> = text.lines().collect();
-    let key = lines.get(line_no).and_then(|l| l.split_once('=')).map(|(k, _)| k.trim().to_string());
+    let key = lines
+        .get(line_no)
+        .and_then(|l| l.split_once('='))
+        .map(|(k, _)| k.trim().to_string());
     let table = lines[..line_no.min(lines.len())]
         .iter()
         .rev()
         .find_map(|l| {
             let l = l.trim();
-            l.starts_with('[').then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
+            l.starts_with('[')
+                .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
         });
     let dotted = match (table, key) {
         (Some(t), Some(k)) => format!(" key `{t}.{k}`:"),
@@ -544,31 +692,56 @@ mod tests {
 
     #[test]
     fn unknown_key_is_named_with_its_table() {
-        let err = Config::from_toml("[env]\nmax_step = 10\n", "x.toml").unwrap_err().to_string();
-        assert!(err.contains("x.toml") && err.contains("`env.max_step`"), "{err}");
-        let err = Config::from_toml("[[formation.followers]]\nsidee = \"left\"\n", "y.toml").unwrap_err().to_string();
+        let err = Config::from_toml("[env]\nmax_step = 10\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("x.toml") && err.contains("`env.max_step`"),
+            "{err}"
+        );
+        let err = Config::from_toml("[[formation.followers]]\nsidee = \"left\"\n", "y.toml")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("`formation.followers[0].sidee`"), "{err}");
     }
 
     #[test]
     fn wrong_type_names_line_and_key() {
-        let err = Config::from_toml("seed = 1\n[env]\nmax_steps = \"many\"\n", "z.toml").unwrap_err().to_string();
-        assert!(err.starts_with("z.toml:3:") && err.contains("`env.max_steps`"), "{err}");
+        let err = Config::from_toml("seed = 1\n[env]\nmax_steps = \"many\"\n", "z.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("z.toml:3:") && err.contains("`env.max_steps`"),
+            "{err}"
+        );
     }
 
     #[test]
     fn out_of_range_value_names_key_and_range() {
-        let err = Config::from_toml("approach = 3\n", "a.toml").unwrap_err().to_string();
-        assert!(err.contains("`approach`") && err.contains("[1, 2]") && err.contains("got 3"), "{err}");
-        let err = Config::from_toml("[env]\ndecision_interval = 0.25\n", "a.toml").unwrap_err().to_string();
-        assert!(err.contains("env.decision_interval") && err.contains("whole multiple"), "{err}");
+        let err = Config::from_toml("approach = 3\n", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("`approach`") && err.contains("[1, 2]") && err.contains("got 3"),
+            "{err}"
+        );
+        let err = Config::from_toml("[env]\ndecision_interval = 0.25\n", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("env.decision_interval") && err.contains("whole multiple"),
+            "{err}"
+        );
         let err = Config::from_toml(
             "[[formation.followers]]\nleader = 1\n[[formation.followers]]\nleader = 0\n",
             "t.toml",
         )
         .unwrap_err()
         .to_string();
-        assert!(err.contains("formation.followers[0].leader"), "a follower may not lead itself: {err}");
+        assert!(
+            err.contains("formation.followers[0].leader"),
+            "a follower may not lead itself: {err}"
+        );
     }
 
     #[test]
@@ -582,7 +755,10 @@ mod tests {
                 n += 1;
             }
         }
-        assert!(n >= 5, "default, approach1, approach2, smoke, five_vehicles: found {n}");
+        assert!(
+            n >= 5,
+            "default, approach1, approach2, smoke, five_vehicles: found {n}"
+        );
     }
 
     #[test]

@@ -18,9 +18,11 @@ use rayon::prelude::*;
 
 use crate::config::{Config, ObservationKind};
 use crate::error::InputError;
-use crate::geometry::{SonarSlot, circumcircle, formation_geometry, relative_bearing, sense, wrap_pi, MAX_SLOTS};
+use crate::geometry::{
+    MAX_SLOTS, SonarSlot, circumcircle, formation_geometry, relative_bearing, sense, wrap_pi,
+};
 use crate::reward::{NUM_TERMS, avoid_penalty, term, total_reward};
-use crate::rng::{Key, Stream, normal, uniform01, uniform_range};
+use crate::rng::{Key, Stream, normal, uniform_range, uniform01};
 use crate::vehicle::{ActuatorLimits, Plant, VehicleState, rk4_step};
 
 /// Bits of `StepOutput::events`: what happened to a row during the step.
@@ -84,10 +86,19 @@ pub struct EnvParams {
 impl EnvParams {
     /// Derives the static parameters from a validated configuration.
     pub fn new(cfg: &Config) -> Result<Self, InputError> {
-        cfg.validate().map_err(|(k, m)| InputError::new(format!("config: key `{k}`: {m}")))?;
-        let plant = Plant::new(cfg.vehicle.preset.coefficients(cfg.vehicle.x_g, cfg.vehicle.y_g));
+        cfg.validate()
+            .map_err(|(k, m)| InputError::new(format!("config: key `{k}`: {m}")))?;
+        let plant = Plant::new(
+            cfg.vehicle
+                .preset
+                .coefficients(cfg.vehicle.x_g, cfg.vehicle.y_g),
+        );
         let substeps = (cfg.env.decision_interval / cfg.vehicle.dt).round() as u32;
-        let ring_len = if cfg.delay.enabled { (cfg.delay.max / cfg.vehicle.dt).ceil() as usize + 1 } else { 1 };
+        let ring_len = if cfg.delay.enabled {
+            (cfg.delay.max / cfg.vehicle.dt).ceil() as usize + 1
+        } else {
+            1
+        };
         let nveh = cfg.num_vehicles();
         let mut parent = vec![0];
         let mut desired_dist = vec![0.0];
@@ -130,10 +141,20 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     let k = cfg.env.obstacle_slots as usize;
     let ext = cfg.observation == ObservationKind::Extended;
     if v == 0 {
-        4 + k + if ext { 2 * k + if cfg.approach == 2 { 3 } else { 0 } } else { 0 }
+        4 + k
+            + if ext {
+                2 * k + if cfg.approach == 2 { 3 } else { 0 }
+            } else {
+                0
+            }
     } else {
         let senses = cfg.approach == 1;
-        6 + if senses { k } else { 0 } + if ext { 3 + if senses { 2 * k } else { 0 } } else { 0 }
+        6 + if senses { k } else { 0 }
+            + if ext {
+                3 + if senses { 2 * k } else { 0 }
+            } else {
+                0
+            }
     }
 }
 
@@ -226,7 +247,13 @@ impl BatchedEnv {
             .map_err(|e| InputError::new(format!("cannot start {threads} threads: {e}")))?;
         let rows = vec![empty_row(&params); n];
         let out = StepOutput::new(n, &params);
-        let mut env = BatchedEnv { params, rows, out, step: 0, pool };
+        let mut env = BatchedEnv {
+            params,
+            rows,
+            out,
+            step: 0,
+            pool,
+        };
         env.reset_all();
         Ok(env)
     }
@@ -237,11 +264,13 @@ impl BatchedEnv {
         let p = &self.params;
         let rows = (&mut self.rows[..], self.out.obs.par_chunks_mut(p.obs_row));
         self.pool.install(|| {
-            rows.into_par_iter().enumerate().for_each(|(i, (row, obs))| {
-                let key = Key::new(p.cfg.seed, i as u32, 0);
-                reset_row(p, key, row);
-                observe(p, key, row, obs);
-            })
+            rows.into_par_iter()
+                .enumerate()
+                .for_each(|(i, (row, obs))| {
+                    let key = Key::new(p.cfg.seed, i as u32, 0);
+                    reset_row(p, key, row);
+                    observe(p, key, row, obs);
+                })
         });
         self.out.final_obs.copy_from_slice(&self.out.obs);
     }
@@ -269,9 +298,19 @@ impl BatchedEnv {
         );
         self.pool.install(|| {
             rows.into_par_iter().enumerate().with_min_len(16).for_each(
-                |(i, (row, act, obs, final_obs, reward, terms, episode_return, term, trunc, ev, len))| {
-                    let out = RowOut { obs, final_obs, reward, terms, episode_return };
-                    (*term, *trunc, *ev, *len) = step_row(p, Key::new(p.cfg.seed, i as u32, k), row, act, out);
+                |(
+                    i,
+                    (row, act, obs, final_obs, reward, terms, episode_return, term, trunc, ev, len),
+                )| {
+                    let out = RowOut {
+                        obs,
+                        final_obs,
+                        reward,
+                        terms,
+                        episode_return,
+                    };
+                    (*term, *trunc, *ev, *len) =
+                        step_row(p, Key::new(p.cfg.seed, i as u32, k), row, act, out);
                 },
             )
         });
@@ -306,10 +345,12 @@ impl BatchedEnv {
         let k = self.step;
         let rows = (&mut self.rows[..], self.out.obs.par_chunks_mut(p.obs_row));
         self.pool.install(|| {
-            rows.into_par_iter().enumerate().for_each(|(i, (row, obs))| {
-                fill_history(p, row);
-                observe(p, Key::new(p.cfg.seed, i as u32, k), row, obs);
-            })
+            rows.into_par_iter()
+                .enumerate()
+                .for_each(|(i, (row, obs))| {
+                    fill_history(p, row);
+                    observe(p, Key::new(p.cfg.seed, i as u32, k), row, obs);
+                })
         });
         self.out.final_obs.copy_from_slice(&self.out.obs);
     }
@@ -399,9 +440,18 @@ pub fn reset_row(p: &EnvParams, key: Key, row: &mut RowState) {
     // Disturbance states.
     let c = &cfg.current;
     row.current = if c.enabled {
-        let dir = [c.direction_range_deg[0].to_radians(), c.direction_range_deg[1].to_radians()];
+        let dir = [
+            c.direction_range_deg[0].to_radians(),
+            c.direction_range_deg[1].to_radians(),
+        ];
         [
-            uniform_range(key, s, reset_index::CURRENT, c.speed_range[0], c.speed_range[1]),
+            uniform_range(
+                key,
+                s,
+                reset_index::CURRENT,
+                c.speed_range[0],
+                c.speed_range[1],
+            ),
             uniform_range(key, s, reset_index::CURRENT + 1, dir[0], dir[1]),
         ]
     } else {
@@ -434,7 +484,9 @@ fn place_obstacles(p: &EnvParams, key: Key, row: &mut RowState) {
     let s = Stream::Reset;
     let (lx, ly) = (row.veh[0][0], row.veh[0][1]);
     let (tx, ty) = (row.target[0], row.target[1]);
-    let len = ((tx - lx) * (tx - lx) + (ty - ly) * (ty - ly)).sqrt().max(1e-3);
+    let len = ((tx - lx) * (tx - lx) + (ty - ly) * (ty - ly))
+        .sqrt()
+        .max(1e-3);
     let (ex, ey) = ((tx - lx) / len, (ty - ly) / len);
     for j in 0..o.count {
         let mut placed = [0.0f32; 3];
@@ -446,7 +498,10 @@ fn place_obstacles(p: &EnvParams, key: Key, row: &mut RowState) {
                 let lat = uniform_range(key, s, i + 2, -o.path_lateral, o.path_lateral);
                 (lx + ex * along - ey * lat, ly + ey * along + ex * lat)
             } else {
-                (uniform_range(key, s, i + 1, r, size - r), uniform_range(key, s, i + 2, r, size - r))
+                (
+                    uniform_range(key, s, i + 1, r, size - r),
+                    uniform_range(key, s, i + 2, r, size - r),
+                )
             };
             let clear = |px: f32, py: f32, margin: f32| {
                 let d = ((x - px) * (x - px) + (y - py) * (y - py)).sqrt();
@@ -483,7 +538,13 @@ fn measured(s: &VehicleState, e: &[f32; 3]) -> VehicleState {
 
 /// One decision of one row. Returns `(terminated, truncated, events, episode_length)`.
 /// Twin: `step_row` (the body of the step kernel).
-fn step_row(p: &EnvParams, key: Key, row: &mut RowState, act: &[f32], out: RowOut) -> (bool, bool, u32, u32) {
+fn step_row(
+    p: &EnvParams,
+    key: Key,
+    row: &mut RowState,
+    act: &[f32],
+    out: RowOut,
+) -> (bool, bool, u32, u32) {
     let cfg = &p.cfg;
     let nveh = p.nveh;
     let dt = cfg.vehicle.dt;
@@ -613,12 +674,22 @@ fn update_disturbances(p: &EnvParams, key: Key, row: &mut RowState) {
     if c.enabled {
         let phi = (-h / c.time_constant).exp();
         let (s0, s1) = (c.speed_range[0], c.speed_range[1]);
-        let (d0, d1) = (c.direction_range_deg[0].to_radians(), c.direction_range_deg[1].to_radians());
+        let (d0, d1) = (
+            c.direction_range_deg[0].to_radians(),
+            c.direction_range_deg[1].to_radians(),
+        );
         let zs = normal(key, Stream::Current, 0);
         let zd = normal(key, Stream::Current, 1);
-        row.current[0] = gauss_markov_step(row.current[0], 0.5 * (s0 + s1), phi, c.speed_sigma, zs).clamp(s0, s1);
-        row.current[1] =
-            gauss_markov_step(row.current[1], 0.5 * (d0 + d1), phi, c.direction_sigma_deg.to_radians(), zd).clamp(d0, d1);
+        row.current[0] = gauss_markov_step(row.current[0], 0.5 * (s0 + s1), phi, c.speed_sigma, zs)
+            .clamp(s0, s1);
+        row.current[1] = gauss_markov_step(
+            row.current[1],
+            0.5 * (d0 + d1),
+            phi,
+            c.direction_sigma_deg.to_radians(),
+            zd,
+        )
+        .clamp(d0, d1);
     }
     let ne = &cfg.nav_error;
     if ne.enabled {
@@ -671,7 +742,11 @@ fn reward_terms(
             }
         }
     } else if v == 0 {
-        let c = circumcircle((s[0], s[1]), (row.veh[1][0], row.veh[1][1]), (row.veh[2][0], row.veh[2][1]));
+        let c = circumcircle(
+            (s[0], s[1]),
+            (row.veh[1][0], row.veh[1][1]),
+            (row.veh[2][0], row.veh[2][1]),
+        );
         for o in &row.obstacles {
             if o[2] > 0.0 {
                 let d_lo = ((o[0] - s[0]) * (o[0] - s[0]) + (o[1] - s[1]) * (o[1] - s[1])).sqrt();
@@ -723,7 +798,8 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
     let vd = cfg.env.desired_speed;
     let r_det = cfg.env.detection_range;
     let now = |v: usize| row.ring[row.head * nveh + v];
-    let ago = |v: usize, lag: usize| row.ring[((row.head + p.ring_len - lag) % p.ring_len) * nveh + v];
+    let ago =
+        |v: usize, lag: usize| row.ring[((row.head + p.ring_len - lag) % p.ring_len) * nveh + v];
     let mut slots = [SonarSlot::EMPTY; MAX_SLOTS];
     for v in 0..nveh {
         let o = &mut obs[p.obs_offset[v]..p.obs_offset[v] + p.obs_dim[v]];
@@ -732,7 +808,14 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
         let senses = v == 0 || cfg.approach == 1;
         if senses {
             // The sonar measures relative positions: true pose, no navigation error.
-            sense(truth[0], truth[1], truth[2], &row.obstacles, r_det, &mut slots[..k]);
+            sense(
+                truth[0],
+                truth[1],
+                truth[2],
+                &row.obstacles,
+                r_det,
+                &mut slots[..k],
+            );
         }
         let mut i = 0;
         let mut push = |x: f32| {
@@ -740,7 +823,13 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
             i += 1;
         };
         if v == 0 {
-            push(relative_bearing(me[0], me[1], me[2], row.target[0], row.target[1]));
+            push(relative_bearing(
+                me[0],
+                me[1],
+                me[2],
+                row.target[0],
+                row.target[1],
+            ));
             push(me[3]);
             push(me[4]);
             push(me[5]);

@@ -29,7 +29,10 @@ pub fn relative_bearing(x: f32, y: f32, psi: f32, px: f32, py: f32) -> f32 {
 pub fn formation_geometry(lx: f32, ly: f32, lpsi: f32, fx: f32, fy: f32) -> (f32, f32) {
     let dx = fx - lx;
     let dy = fy - ly;
-    ((dx * dx + dy * dy).sqrt(), relative_bearing(lx, ly, lpsi, fx, fy))
+    (
+        (dx * dx + dy * dy).sqrt(),
+        relative_bearing(lx, ly, lpsi, fx, fy),
+    )
 }
 
 /// A circle: centre and radius, m.
@@ -64,7 +67,11 @@ pub fn circumcircle(a: (f32, f32), b: (f32, f32), c: (f32, f32)) -> Circle {
     }
     let ux = (cy * b2 - by * c2) / d;
     let uy = (bx * c2 - cx * b2) / d;
-    Circle { x: a.0 + ux, y: a.1 + uy, r: (ux * ux + uy * uy).sqrt() }
+    Circle {
+        x: a.0 + ux,
+        y: a.1 + uy,
+        r: (ux * ux + uy * uy).sqrt(),
+    }
 }
 
 /// The circle on the longest side of a triangle as diameter. Twin: `longest_side_circle`.
@@ -78,7 +85,11 @@ fn longest_side_circle(a: (f32, f32), b: (f32, f32), c: (f32, f32)) -> Circle {
     } else {
         (c, a, ca)
     };
-    Circle { x: 0.5 * (p.0 + q.0), y: 0.5 * (p.1 + q.1), r: 0.5 * l2.sqrt() }
+    Circle {
+        x: 0.5 * (p.0 + q.0),
+        y: 0.5 * (p.1 + q.1),
+        r: 0.5 * l2.sqrt(),
+    }
 }
 
 /// One sonar return: scaled distance `(d − r_det)/r_det ∈ [-1, 0]` (eq. 8) and bearing, rad.
@@ -94,12 +105,23 @@ pub struct SonarSlot {
 
 impl SonarSlot {
     /// An empty slot (nothing in range).
-    pub const EMPTY: SonarSlot = SonarSlot { scaled: 0.0, bearing: 0.0, filled: false };
+    pub const EMPTY: SonarSlot = SonarSlot {
+        scaled: 0.0,
+        bearing: 0.0,
+        filled: false,
+    };
 }
 
 /// Fills `slots` with the obstacles whose surface lies within `r_det` of the vehicle, nearest first
 /// (ties keep obstacle order); obstacles are `[x, y, radius]`, radius 0 = absent. Twin: `sense`.
-pub fn sense(x: f32, y: f32, psi: f32, obstacles: &[[f32; 3]], r_det: f32, slots: &mut [SonarSlot]) {
+pub fn sense(
+    x: f32,
+    y: f32,
+    psi: f32,
+    obstacles: &[[f32; 3]],
+    r_det: f32,
+    slots: &mut [SonarSlot],
+) {
     slots.fill(SonarSlot::EMPTY);
     let mut dist = [f32::INFINITY; MAX_SLOTS];
     let k = slots.len();
@@ -166,8 +188,16 @@ mod tests {
         let (d1, a1) = formation_geometry(250.0, 250.0, PI / 2.0, 220.0, 220.0);
         let (d2, a2) = formation_geometry(250.0, 250.0, PI / 2.0, 280.0, 220.0);
         assert!((d1 - 30.0 * 2f32.sqrt()).abs() < EPS && (d2 - d1).abs() < EPS);
-        assert!((a1.to_degrees() - 135.0).abs() < 1e-3, "F1 behind-left: {}", a1.to_degrees());
-        assert!((a2.to_degrees() + 135.0).abs() < 1e-3, "F2 behind-right: {}", a2.to_degrees());
+        assert!(
+            (a1.to_degrees() - 135.0).abs() < 1e-3,
+            "F1 behind-left: {}",
+            a1.to_degrees()
+        );
+        assert!(
+            (a2.to_degrees() + 135.0).abs() < 1e-3,
+            "F2 behind-right: {}",
+            a2.to_degrees()
+        );
     }
 
     #[test]
@@ -205,11 +235,25 @@ mod tests {
     #[test]
     fn collinear_and_coincident_triangles_give_finite_enclosing_circles() {
         let c = circumcircle((0.0, 0.0), (10.0, 0.0), (4.0, 0.0));
-        assert_eq!(c, Circle { x: 5.0, y: 0.0, r: 5.0 });
+        assert_eq!(
+            c,
+            Circle {
+                x: 5.0,
+                y: 0.0,
+                r: 5.0
+            }
+        );
         let c = circumcircle((250.0, 250.0), (250.0, 250.0), (260.0, 250.0));
         assert!(c.r.is_finite() && (c.r - 5.0).abs() < EPS && (c.x - 255.0).abs() < EPS);
         let c = circumcircle((3.0, 3.0), (3.0, 3.0), (3.0, 3.0));
-        assert_eq!(c, Circle { x: 3.0, y: 3.0, r: 0.0 });
+        assert_eq!(
+            c,
+            Circle {
+                x: 3.0,
+                y: 3.0,
+                r: 0.0
+            }
+        );
         // Nearly collinear at arena scale stays finite too.
         let c = circumcircle((250.0, 250.0), (275.0, 250.0 + 1e-5), (300.0, 250.0));
         assert!(c.r.is_finite() && c.x.is_finite() && c.y.is_finite());
@@ -217,7 +261,12 @@ mod tests {
 
     #[test]
     fn sonar_fills_nearest_first_and_scales_surface_distance() {
-        let obstacles = [[50.0, 0.0, 14.0], [0.0, 30.0, 14.0], [200.0, 0.0, 14.0], [0.0, -20.0, 0.0]];
+        let obstacles = [
+            [50.0, 0.0, 14.0],
+            [0.0, 30.0, 14.0],
+            [200.0, 0.0, 14.0],
+            [0.0, -20.0, 0.0],
+        ];
         let mut slots = [SonarSlot::EMPTY; 3];
         sense(0.0, 0.0, 0.0, &obstacles, 40.0, &mut slots);
         // Heading +x: surfaces 36 m ahead, 16 m to the left (+y), 186 m (out of range), absent.

@@ -14,7 +14,11 @@ use shoal::simulate;
 use shoal::vehicle::Preset;
 
 #[derive(Parser)]
-#[command(name = "trainer", version, about = "Batched formation simulator and TD3 trainer for REMUS AUVs")]
+#[command(
+    name = "trainer",
+    version,
+    about = "Batched formation simulator and TD3 trainer for REMUS AUVs"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -104,23 +108,48 @@ fn run(cli: Cli) -> Result<(), InputError> {
         write_config: None,
     });
     match command {
-        Command::Simulate { actions, preset, dt, current, out } => {
+        Command::Simulate {
+            actions,
+            preset,
+            dt,
+            current,
+            out,
+        } => {
             if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
-                return Err(InputError::new(format!("--dt: must be in (0, 1] s (got {dt})")));
+                return Err(InputError::new(format!(
+                    "--dt: must be in (0, 1] s (got {dt})"
+                )));
             }
             let preset = match preset {
                 PresetArg::Paper => Preset::Paper,
                 PresetArg::Prestero => Preset::Prestero,
             };
-            let current = current.as_deref().map(simulate::parse_current).transpose()?.unwrap_or((0.0, 0.0));
+            let current = current
+                .as_deref()
+                .map(simulate::parse_current)
+                .transpose()?
+                .unwrap_or((0.0, 0.0));
             let schedule = simulate::read_schedule(&actions)?;
             let traj = simulate::simulate(&simulate::plant_of(preset), &schedule, dt, current);
             if let Some(path) = traj.iter().find(|(_, s)| s.iter().any(|x| !x.is_finite())) {
-                return Err(InputError::new(format!("{}: state became non-finite at t = {} s", actions.display(), path.0)));
+                return Err(InputError::new(format!(
+                    "{}: state became non-finite at t = {} s",
+                    actions.display(),
+                    path.0
+                )));
             }
             write_output(out.as_ref(), &traj)
         }
-        Command::Rollout { config, envs, steps, seed, approach, observation, threads, write_config } => {
+        Command::Rollout {
+            config,
+            envs,
+            steps,
+            seed,
+            approach,
+            observation,
+            threads,
+            write_config,
+        } => {
             let overrides = Overrides {
                 seed,
                 approach,
@@ -141,15 +170,24 @@ fn run(cli: Cli) -> Result<(), InputError> {
     }
 }
 
-fn write_output(out: Option<&PathBuf>, traj: &[(f32, shoal::vehicle::VehicleState)]) -> Result<(), InputError> {
+fn write_output(
+    out: Option<&PathBuf>,
+    traj: &[(f32, shoal::vehicle::VehicleState)],
+) -> Result<(), InputError> {
     match out {
         None => {
             let stdout = std::io::stdout();
             let mut lock = stdout.lock();
-            simulate::write_csv(&mut lock, traj).and_then(|_| lock.flush()).or_else(|e| {
-                // A closed pipe (e.g. `| head`) is not an error of ours.
-                if e.kind() == std::io::ErrorKind::BrokenPipe { Ok(()) } else { Err(e) }
-            })
+            simulate::write_csv(&mut lock, traj)
+                .and_then(|_| lock.flush())
+                .or_else(|e| {
+                    // A closed pipe (e.g. `| head`) is not an error of ours.
+                    if e.kind() == std::io::ErrorKind::BrokenPipe {
+                        Ok(())
+                    } else {
+                        Err(e)
+                    }
+                })
         }
         .map_err(|e| InputError::new(format!("stdout: {e}"))),
         Some(path) => {

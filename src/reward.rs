@@ -8,8 +8,17 @@
 use serde::{Deserialize, Serialize};
 
 /// Names of the reward terms, in the order of the `terms` arrays (the `reward/<name>` metrics).
-pub const TERMS: [&str; NUM_TERMS] =
-    ["target", "obstacle", "collision_avoid", "thrust", "rudder", "distance", "angle", "goal", "failure"];
+pub const TERMS: [&str; NUM_TERMS] = [
+    "target",
+    "obstacle",
+    "collision_avoid",
+    "thrust",
+    "rudder",
+    "distance",
+    "angle",
+    "goal",
+    "failure",
+];
 /// Number of reward terms.
 pub const NUM_TERMS: usize = 9;
 
@@ -90,7 +99,11 @@ impl RewardConfig {
 /// Penalty of eqs 12–14: 0 beyond `d_avoid`, `−|d_avoid − d|` inside. Twin: `avoid_penalty`.
 #[inline]
 pub fn avoid_penalty(d: f32, d_avoid: f32) -> f32 {
-    if d > d_avoid { 0.0 } else { -(d_avoid - d).abs() }
+    if d > d_avoid {
+        0.0
+    } else {
+        -(d_avoid - d).abs()
+    }
 }
 
 /// Weighted sum of the terms. Twin: `total_reward`.

@@ -57,7 +57,12 @@ pub struct Key {
 impl Key {
     /// Key for `env` at `step` under a 64-bit `seed`.
     pub fn new(seed: u64, env: u32, step: u32) -> Self {
-        Key { seed_lo: seed as u32, seed_hi: (seed >> 32) as u32, env, step }
+        Key {
+            seed_lo: seed as u32,
+            seed_hi: (seed >> 32) as u32,
+            env,
+            step,
+        }
     }
 }
 
@@ -114,7 +119,10 @@ mod tests {
         assert_eq!(draw_u32(k, Stream::Reset, 0), draw_u32(k, Stream::Reset, 0));
         let base = draw_u32(k, Stream::Reset, 0);
         assert_ne!(base, draw_u32(Key::new(8, 3, 11), Stream::Reset, 0));
-        assert_ne!(base, draw_u32(Key::new(7 + (1 << 32), 3, 11), Stream::Reset, 0));
+        assert_ne!(
+            base,
+            draw_u32(Key::new(7 + (1 << 32), 3, 11), Stream::Reset, 0)
+        );
         assert_ne!(base, draw_u32(Key::new(7, 4, 11), Stream::Reset, 0));
         assert_ne!(base, draw_u32(Key::new(7, 3, 12), Stream::Reset, 0));
         assert_ne!(base, draw_u32(k, Stream::Current, 0));
@@ -141,11 +149,16 @@ mod tests {
     #[test]
     fn normal_has_zero_mean_unit_variance_and_no_lag_correlation() {
         let n = 100_000u32;
-        let xs: Vec<f64> =
-            (0..n).map(|i| normal(Key::new(42, 0, i), Stream::Exploration, 0) as f64).collect();
+        let xs: Vec<f64> = (0..n)
+            .map(|i| normal(Key::new(42, 0, i), Stream::Exploration, 0) as f64)
+            .collect();
         let mean = xs.iter().sum::<f64>() / n as f64;
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
-        let lag1 = xs.windows(2).map(|w| (w[0] - mean) * (w[1] - mean)).sum::<f64>() / n as f64;
+        let lag1 = xs
+            .windows(2)
+            .map(|w| (w[0] - mean) * (w[1] - mean))
+            .sum::<f64>()
+            / n as f64;
         assert!(mean.abs() < 0.02, "mean {mean}");
         assert!((var - 1.0).abs() < 0.03, "var {var}");
         assert!(lag1.abs() < 0.02, "lag-1 autocovariance {lag1}");

@@ -43,7 +43,13 @@ pub fn run(cfg: &Config, steps: u32, threads: usize) -> Result<RolloutStats, Inp
     let mut env = BatchedEnv::new(cfg, n, threads)?;
     let nveh = env.params().nveh;
     let mut actions = vec![0.0; n * nveh * 2];
-    let mut st = RolloutStats { envs: n, steps, vehicles: nveh, mean_return: vec![0.0; nveh], ..Default::default() };
+    let mut st = RolloutStats {
+        envs: n,
+        steps,
+        vehicles: nveh,
+        mean_return: vec![0.0; nveh],
+        ..Default::default()
+    };
     let mut len_sum = 0u64;
     let start = Instant::now();
     for k in 1..=steps {
@@ -55,7 +61,11 @@ pub fn run(cfg: &Config, steps: u32, threads: usize) -> Result<RolloutStats, Inp
             )));
         }
         if let Some(i) = out.reward.iter().position(|r| !r.is_finite()) {
-            return Err(InputError::new(format!("non-finite reward of env {} vehicle {} at step {k}", i / nveh, i % nveh)));
+            return Err(InputError::new(format!(
+                "non-finite reward of env {} vehicle {} at step {k}",
+                i / nveh,
+                i % nveh
+            )));
         }
         for i in 0..n {
             if !(out.terminated[i] || out.truncated[i]) {
@@ -87,22 +97,45 @@ pub fn run(cfg: &Config, steps: u32, threads: usize) -> Result<RolloutStats, Inp
 
 impl std::fmt::Display for RolloutStats {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "rollout: {} envs × {} steps, random policy", self.envs, self.steps)?;
+        writeln!(
+            f,
+            "rollout: {} envs × {} steps, random policy",
+            self.envs, self.steps
+        )?;
         writeln!(
             f,
             "throughput: {:.0} formation-steps/s ({:.0} AUV-steps/s)",
             self.formation_steps_per_s,
             self.formation_steps_per_s * self.vehicles as f64
         )?;
-        writeln!(f, "episodes ended: {} (mean length {:.1} decisions)", self.episodes, self.mean_length)?;
+        writeln!(
+            f,
+            "episodes ended: {} (mean length {:.1} decisions)",
+            self.episodes, self.mean_length
+        )?;
         writeln!(
             f,
             "  reached target {} | obstacle collision {} | AUV collision {} | left arena {} | time limit {}",
-            self.reached, self.obstacle_collisions, self.auv_collisions, self.left_arena, self.timeouts
+            self.reached,
+            self.obstacle_collisions,
+            self.auv_collisions,
+            self.left_arena,
+            self.timeouts
         )?;
-        let names: Vec<String> =
-            (0..self.vehicles).map(|v| if v == 0 { "L".to_string() } else { format!("F{v}") }).collect();
-        let rets: Vec<String> = names.iter().zip(&self.mean_return).map(|(n, r)| format!("{n} {r:.1}")).collect();
+        let names: Vec<String> = (0..self.vehicles)
+            .map(|v| {
+                if v == 0 {
+                    "L".to_string()
+                } else {
+                    format!("F{v}")
+                }
+            })
+            .collect();
+        let rets: Vec<String> = names
+            .iter()
+            .zip(&self.mean_return)
+            .map(|(n, r)| format!("{n} {r:.1}"))
+            .collect();
         write!(f, "mean episode return: {}", rets.join(" | "))
     }
 }

@@ -35,12 +35,18 @@ pub fn parse_schedule(text: &str, origin: &str) -> Result<Vec<Segment>, InputErr
             continue;
         }
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if out.is_empty() && fields.iter().any(|f| f.parse::<f32>().is_err()) && fields.first() == Some(&"t_end") {
+        if out.is_empty()
+            && fields.iter().any(|f| f.parse::<f32>().is_err())
+            && fields.first() == Some(&"t_end")
+        {
             continue; // header
         }
         let err = |msg: String| InputError::new(format!("{origin}:{line_no}: {msg}"));
         if fields.len() != 3 {
-            return Err(err(format!("expected 3 columns t_end,x_prop,rudder_deg, found {}", fields.len())));
+            return Err(err(format!(
+                "expected 3 columns t_end,x_prop,rudder_deg, found {}",
+                fields.len()
+            )));
         }
         let mut vals = [0f32; 3];
         for (j, name) in ["t_end", "x_prop", "rudder_deg"].iter().enumerate() {
@@ -48,12 +54,19 @@ pub fn parse_schedule(text: &str, origin: &str) -> Result<Vec<Segment>, InputErr
                 .parse::<f32>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| err(format!("column `{name}`: `{}` is not a finite number", fields[j])))?;
+                .ok_or_else(|| {
+                    err(format!(
+                        "column `{name}`: `{}` is not a finite number",
+                        fields[j]
+                    ))
+                })?;
         }
         let [t_end, x_prop, rudder_deg] = vals;
         let prev = out.last().map_or(0.0, |s| s.t_end);
         if t_end <= prev {
-            return Err(err(format!("column `t_end`: must increase (got {t_end} after {prev})")));
+            return Err(err(format!(
+                "column `t_end`: must increase (got {t_end} after {prev})"
+            )));
         }
         if x_prop < limits.thrust[0] || x_prop > limits.thrust[1] {
             return Err(err(format!(
@@ -62,12 +75,20 @@ pub fn parse_schedule(text: &str, origin: &str) -> Result<Vec<Segment>, InputErr
             )));
         }
         if rudder_deg.abs() > max_deg + 1e-4 {
-            return Err(err(format!("column `rudder_deg`: must be in [-{max_deg}, {max_deg}] (got {rudder_deg})")));
+            return Err(err(format!(
+                "column `rudder_deg`: must be in [-{max_deg}, {max_deg}] (got {rudder_deg})"
+            )));
         }
-        out.push(Segment { t_end, x_prop, rudder: rudder_deg.to_radians() });
+        out.push(Segment {
+            t_end,
+            x_prop,
+            rudder: rudder_deg.to_radians(),
+        });
     }
     if out.is_empty() {
-        return Err(InputError::new(format!("{origin}: no input rows (expected t_end,x_prop,rudder_deg)")));
+        return Err(InputError::new(format!(
+            "{origin}: no input rows (expected t_end,x_prop,rudder_deg)"
+        )));
     }
     Ok(out)
 }
@@ -81,7 +102,12 @@ pub fn read_schedule(path: &Path) -> Result<Vec<Segment>, InputError> {
 }
 
 /// Integrates the schedule from rest at the origin; returns `(t, state)` at every step, `t = 0` first.
-pub fn simulate(plant: &Plant, schedule: &[Segment], dt: f32, current: (f32, f32)) -> Vec<(f32, VehicleState)> {
+pub fn simulate(
+    plant: &Plant,
+    schedule: &[Segment],
+    dt: f32,
+    current: (f32, f32),
+) -> Vec<(f32, VehicleState)> {
     let t_final = schedule.last().map_or(0.0, |s| s.t_end);
     let steps = (t_final / dt).round() as usize;
     let mut s: VehicleState = [0.0; 6];
@@ -105,14 +131,22 @@ pub fn simulate(plant: &Plant, schedule: &[Segment], dt: f32, current: (f32, f32
 pub fn write_csv(w: &mut dyn Write, traj: &[(f32, VehicleState)]) -> std::io::Result<()> {
     writeln!(w, "t,x,y,psi,u,v,r")?;
     for (t, s) in traj {
-        writeln!(w, "{t:.4},{},{},{},{},{},{}", s[0], s[1], s[2], s[3], s[4], s[5])?;
+        writeln!(
+            w,
+            "{t:.4},{},{},{},{},{},{}",
+            s[0], s[1], s[2], s[3], s[4], s[5]
+        )?;
     }
     Ok(())
 }
 
 /// Parses `--current SPEED,DIR_DEG` into (m/s, rad).
 pub fn parse_current(arg: &str) -> Result<(f32, f32), InputError> {
-    let bad = || InputError::new(format!("--current: expected SPEED,DIR_DEG with SPEED in [0, 3] m/s (got `{arg}`)"));
+    let bad = || {
+        InputError::new(format!(
+            "--current: expected SPEED,DIR_DEG with SPEED in [0, 3] m/s (got `{arg}`)"
+        ))
+    };
     let (a, b) = arg.split_once(',').ok_or_else(bad)?;
     let speed: f32 = a.trim().parse().map_err(|_| bad())?;
     let dir: f32 = b.trim().parse().map_err(|_| bad())?;
@@ -142,15 +176,23 @@ mod tests {
 
     #[test]
     fn rejects_out_of_range_and_malformed_rows_naming_the_line() {
-        let e = parse_schedule("10,14,0\n", "f.csv").unwrap_err().to_string();
+        let e = parse_schedule("10,14,0\n", "f.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("f.csv:1:") && e.contains("x_prop"), "{e}");
-        let e = parse_schedule("10,5,0\n20,5,25\n", "f.csv").unwrap_err().to_string();
+        let e = parse_schedule("10,5,0\n20,5,25\n", "f.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("f.csv:2:") && e.contains("rudder_deg"), "{e}");
         let e = parse_schedule("10,5\n", "f.csv").unwrap_err().to_string();
         assert!(e.contains("3 columns"), "{e}");
-        let e = parse_schedule("10,5,0\n5,5,0\n", "f.csv").unwrap_err().to_string();
+        let e = parse_schedule("10,5,0\n5,5,0\n", "f.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("must increase"), "{e}");
-        let e = parse_schedule("10,abc,0\n", "f.csv").unwrap_err().to_string();
+        let e = parse_schedule("10,abc,0\n", "f.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("not a finite number"), "{e}");
         assert!(parse_schedule("\n", "f.csv").is_err());
     }

@@ -90,7 +90,10 @@ impl Preset {
         };
         match self {
             Preset::Paper => paper,
-            Preset::Prestero => Coefficients { y_vv: -1310.0, ..paper },
+            Preset::Prestero => Coefficients {
+                y_vv: -1310.0,
+                ..paper
+            },
         }
     }
 }
@@ -106,7 +109,10 @@ pub struct ActuatorLimits {
 
 impl Default for ActuatorLimits {
     fn default() -> Self {
-        ActuatorLimits { thrust: [3.0, 13.0], rudder_max: 20f32.to_radians() }
+        ActuatorLimits {
+            thrust: [3.0, 13.0],
+            rudder_max: 20f32.to_radians(),
+        }
     }
 }
 
@@ -140,7 +146,11 @@ impl Plant {
         let a = [
             [m - c.x_udot as f64, 0.0, -m * yg],
             [0.0, m - c.y_vdot as f64, m * xg - c.y_rdot as f64],
-            [-m * yg, m * xg - c.n_vdot as f64, c.iz as f64 - c.n_rdot as f64],
+            [
+                -m * yg,
+                m * xg - c.n_vdot as f64,
+                c.iz as f64 - c.n_rdot as f64,
+            ],
         ];
         let inv = invert3(a);
         let mut m_inv = [0f32; 9];
@@ -154,7 +164,8 @@ impl Plant {
 }
 
 fn invert3(a: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let cof = |r0: usize, r1: usize, c0: usize, c1: usize| a[r0][c0] * a[r1][c1] - a[r0][c1] * a[r1][c0];
+    let cof =
+        |r0: usize, r1: usize, c0: usize, c1: usize| a[r0][c0] * a[r1][c1] - a[r0][c1] * a[r1][c0];
     let det = a[0][0] * cof(1, 2, 1, 2) - a[0][1] * cof(1, 2, 0, 2) + a[0][2] * cof(1, 2, 0, 1);
     assert!(det.abs() > 1e-9, "mass matrix is singular (det {det})");
     let adj = [
@@ -171,7 +182,14 @@ pub type VehicleState = [f32; 6];
 /// Time derivative of the state under thrust `x_prop` (N), rudder `delta_r` (rad) and an
 /// earth-fixed current of speed `vc` (m/s) toward direction `beta_c` (rad). Twin: `derivs`.
 #[inline]
-pub fn derivs(p: &Plant, s: &VehicleState, x_prop: f32, delta_r: f32, vc: f32, beta_c: f32) -> VehicleState {
+pub fn derivs(
+    p: &Plant,
+    s: &VehicleState,
+    x_prop: f32,
+    delta_r: f32,
+    vc: f32,
+    beta_c: f32,
+) -> VehicleState {
     let c = &p.c;
     let (psi, u, v, r) = (s[2], s[3], s[4], s[5]);
     let (sp, cp) = psi.sin_cos();
@@ -180,7 +198,11 @@ pub fn derivs(p: &Plant, s: &VehicleState, x_prop: f32, delta_r: f32, vc: f32, b
     let ur = u - vc * rel.cos();
     let vr = v - vc * rel.sin();
     // Eq. 26 right-hand sides, with the rigid-body Coriolis terms moved to the right.
-    let fu = c.m * (vr * r + c.x_g * r * r) + c.x_uu * ur.abs() * ur + c.x_vr * vr * r + c.x_rr * r * r + x_prop;
+    let fu = c.m * (vr * r + c.x_g * r * r)
+        + c.x_uu * ur.abs() * ur
+        + c.x_vr * vr * r
+        + c.x_rr * r * r
+        + x_prop;
     let fv = -c.m * (ur * r - c.y_g * r * r)
         + c.y_vv * vr.abs() * vr
         + c.y_rr * r.abs() * r
@@ -206,7 +228,15 @@ pub fn derivs(p: &Plant, s: &VehicleState, x_prop: f32, delta_r: f32, vc: f32, b
 
 /// One classical RK4 step of length `dt` with inputs held constant. Twin: `rk4_step`.
 #[inline]
-pub fn rk4_step(p: &Plant, s: &VehicleState, x_prop: f32, delta_r: f32, vc: f32, beta_c: f32, dt: f32) -> VehicleState {
+pub fn rk4_step(
+    p: &Plant,
+    s: &VehicleState,
+    x_prop: f32,
+    delta_r: f32,
+    vc: f32,
+    beta_c: f32,
+    dt: f32,
+) -> VehicleState {
     let k1 = derivs(p, s, x_prop, delta_r, vc, beta_c);
     let s2 = add_scaled(s, &k1, 0.5 * dt);
     let k2 = derivs(p, &s2, x_prop, delta_r, vc, beta_c);

@@ -7,7 +7,10 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn trainer(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_trainer")).args(args).output().expect("run trainer")
+    Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(args)
+        .output()
+        .expect("run trainer")
 }
 
 fn stderr(o: &Output) -> String {
@@ -23,6 +26,28 @@ fn assert_input_error(o: &Output, must_contain: &[&str]) {
     }
 }
 
+/// A fresh directory under the system temp dir, removed when dropped.
+struct TempDir(std::path::PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> TempDir {
+        let p = std::env::temp_dir().join(format!("shoal-cli-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+
+    fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 fn write(dir: &Path, name: &str, text: &str) -> String {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
@@ -35,13 +60,20 @@ fn rollout_runs_on_the_smoke_config() {
     let o = trainer(&["rollout", "--config", cfg, "--steps", "50", "--envs", "16"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("16 envs × 50 steps") && out.contains("formation-steps/s"), "{out}");
+    assert!(
+        out.contains("16 envs × 50 steps") && out.contains("formation-steps/s"),
+        "{out}"
+    );
 }
 
 #[test]
 fn simulate_writes_the_documented_csv() {
-    let dir = tempfile::tempdir().unwrap();
-    let actions = write(dir.path(), "a.csv", "t_end,x_prop,rudder_deg\n2.0,13,0\n3.0,8,-10\n");
+    let dir = TempDir::new("1");
+    let actions = write(
+        dir.path(),
+        "a.csv",
+        "t_end,x_prop,rudder_deg\n2.0,13,0\n3.0,8,-10\n",
+    );
     let o = trainer(&["simulate", "--actions", &actions]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8(o.stdout).unwrap();
@@ -52,14 +84,29 @@ fn simulate_writes_the_documented_csv() {
     assert!((last[0] - 3.0).abs() < 1e-4 && last[1] > 0.0 && last[4] > 0.0);
     // With a current and to a file.
     let out = dir.path().join("traj.csv");
-    let o = trainer(&["simulate", "--actions", &actions, "--current", "0.3,90", "--preset", "prestero", "--dt", "0.05", "--out", out.to_str().unwrap()]);
+    let o = trainer(&[
+        "simulate",
+        "--actions",
+        &actions,
+        "--current",
+        "0.3,90",
+        "--preset",
+        "prestero",
+        "--dt",
+        "0.05",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 1 + 61);
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap().lines().count(),
+        1 + 61
+    );
 }
 
 #[test]
 fn config_typo_names_file_and_key() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TempDir::new("2");
     let cfg = write(dir.path(), "bad.toml", "[env]\nmax_step = 3\n");
     let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
     assert_input_error(&o, &["bad.toml", "env.max_step"]);
@@ -67,7 +114,7 @@ fn config_typo_names_file_and_key() {
 
 #[test]
 fn out_of_range_config_value_names_the_range() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TempDir::new("3");
     let cfg = write(dir.path(), "range.toml", "[obstacles]\ncount = 1000\n");
     let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
     assert_input_error(&o, &["range.toml", "obstacles.count", "[0, 64]"]);
@@ -77,16 +124,22 @@ fn out_of_range_config_value_names_the_range() {
 
 #[test]
 fn malformed_toml_and_missing_files_are_input_errors() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TempDir::new("4");
     let cfg = write(dir.path(), "broken.toml", "[env\nmax_steps = 3\n");
     assert_input_error(&trainer(&["rollout", "--config", &cfg]), &["broken.toml"]);
-    assert_input_error(&trainer(&["rollout", "--config", "/nonexistent/x.toml"]), &["/nonexistent/x.toml"]);
-    assert_input_error(&trainer(&["simulate", "--actions", "/nonexistent/a.csv"]), &["/nonexistent/a.csv"]);
+    assert_input_error(
+        &trainer(&["rollout", "--config", "/nonexistent/x.toml"]),
+        &["/nonexistent/x.toml"],
+    );
+    assert_input_error(
+        &trainer(&["simulate", "--actions", "/nonexistent/a.csv"]),
+        &["/nonexistent/a.csv"],
+    );
 }
 
 #[test]
 fn bad_action_file_fails_without_touching_the_existing_output() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TempDir::new("5");
     let out = write(dir.path(), "keep.csv", "precious\n");
     let actions = write(dir.path(), "bad.csv", "1.0,8,0\n2.0,20,0\n");
     let o = trainer(&["simulate", "--actions", &actions, "--out", &out]);

@@ -33,9 +33,15 @@ fn pd_actions(env: &BatchedEnv, actions: &mut [f32]) {
             } else {
                 let l = row.veh[p.parent[v]];
                 let b = l[2] + p.desired_angle[v];
-                let slot = [l[0] + p.desired_dist[v] * b.cos(), l[1] + p.desired_dist[v] * b.sin()];
+                let slot = [
+                    l[0] + p.desired_dist[v] * b.cos(),
+                    l[1] + p.desired_dist[v] * b.sin(),
+                ];
                 let along = (slot[0] - s[0]) * l[2].cos() + (slot[1] - s[1]) * l[2].sin();
-                ([slot[0] + 15.0 * l[2].cos(), slot[1] + 15.0 * l[2].sin()], (-0.87 + 0.1 * along).clamp(-1.0, 1.0))
+                (
+                    [slot[0] + 15.0 * l[2].cos(), slot[1] + 15.0 * l[2].sin()],
+                    (-0.87 + 0.1 * along).clamp(-1.0, 1.0),
+                )
             };
             let err = wrap_pi((aim[1] - s[1]).atan2(aim[0] - s[0]) - s[2]);
             actions[(i * nveh + v) * 2] = thrust;
@@ -61,7 +67,10 @@ fn time_limit_truncates_without_terminating() {
             assert_eq!(out.episode_length[i], if ended { 5 } else { 0 });
         }
     }
-    assert!(env.rows().iter().all(|r| r.t == 0), "rows were reset in the same step");
+    assert!(
+        env.rows().iter().all(|r| r.t == 0),
+        "rows were reset in the same step"
+    );
 }
 
 #[test]
@@ -88,12 +97,21 @@ fn leaving_the_arena_terminates_and_resets_in_the_same_step() {
         assert!(!out.truncated[0]);
     }
     let (k, ev, final_obs, obs) = ended.expect("the formation must leave the arena");
-    assert!(ev & event::LEFT_ARENA != 0 && ev & event::REACHED == 0, "events {ev:b}");
-    assert!(k > 100, "250 m at ≤ 2.2 m/s takes > 100 decisions (took {k})");
+    assert!(
+        ev & event::LEFT_ARENA != 0 && ev & event::REACHED == 0,
+        "events {ev:b}"
+    );
+    assert!(
+        k > 100,
+        "250 m at ≤ 2.2 m/s takes > 100 decisions (took {k})"
+    );
     // The final observation is of the moving leader; the new one starts at rest.
     let p = env.params();
     let (u_final, u_new) = (final_obs[p.obs_offset[0] + 1], obs[p.obs_offset[0] + 1]);
-    assert!(u_final > 1.5 && u_new == 0.0, "leader surge in final_obs {u_final}, in obs {u_new}");
+    assert!(
+        u_final > 1.5 && u_new == 0.0,
+        "leader surge in final_obs {u_final}, in obs {u_new}"
+    );
     assert_eq!(env.rows()[0].t, 0);
     assert_eq!(env.rows()[0].veh[0][..2], [250.0, 250.0]);
 }
@@ -162,7 +180,10 @@ fn navigation_error_and_delay_change_observations_but_not_rewards() {
             _ => cfg.delay.enabled = true,
         }
         let (obs1, rew1) = roll(&cfg);
-        assert_eq!(rew0, rew1, "{which} must not touch the true dynamics or the rewards");
+        assert_eq!(
+            rew0, rew1,
+            "{which} must not touch the true dynamics or the rewards"
+        );
         assert_ne!(obs0, obs1, "{which} must reach the observations");
     }
     let mut cfg = base.clone();
@@ -180,7 +201,9 @@ fn delayed_follower_sees_an_older_leader() {
     cfg.delay.max = 1.2;
     let n = 64;
     let mut env = BatchedEnv::new(&cfg, n, 1).unwrap();
-    let actions: Vec<f32> = (0..n * 6).map(|j| if j % 2 == 0 { 1.0 } else { 0.0 }).collect();
+    let actions: Vec<f32> = (0..n * 6)
+        .map(|j| if j % 2 == 0 { 1.0 } else { 0.0 })
+        .collect();
     for _ in 0..4 {
         env.step(&actions);
     }
@@ -191,10 +214,16 @@ fn delayed_follower_sees_an_older_leader() {
         let seen = out.obs_of(&p, i, 1)[4]; // (V_L − V_d)/V_d as F1 sees it
         let u = env.rows()[i].veh[0][3];
         let truth = (u - 1.5) / 1.5;
-        assert!(seen <= truth + 1e-6, "a delayed view of an accelerating leader cannot be ahead of it");
+        assert!(
+            seen <= truth + 1e-6,
+            "a delayed view of an accelerating leader cannot be ahead of it"
+        );
         lagging += (seen < truth - 1e-4) as usize;
     }
-    assert!(lagging > n / 2, "most draws of a 0.5 s-mode delay lag by ≥ 1 step ({lagging}/{n})");
+    assert!(
+        lagging > n / 2,
+        "most draws of a 0.5 s-mode delay lag by ≥ 1 step ({lagging}/{n})"
+    );
 }
 
 #[test]
@@ -210,19 +239,29 @@ fn obstacles_keep_clear_of_starts_and_target_and_often_block_the_way() {
         for ob in row.obstacles.iter().filter(|ob| ob[2] > 0.0) {
             for s in &row.veh {
                 let d = ((ob[0] - s[0]).powi(2) + (ob[1] - s[1]).powi(2)).sqrt();
-                assert!(d >= ob[2] + cfg.env.shell_radius + o.clearance - 1e-3, "obstacle on a start pose");
+                assert!(
+                    d >= ob[2] + cfg.env.shell_radius + o.clearance - 1e-3,
+                    "obstacle on a start pose"
+                );
             }
             let d = ((ob[0] - t[0]).powi(2) + (ob[1] - t[1]).powi(2)).sqrt();
-            assert!(d >= ob[2] + cfg.env.target_radius + o.clearance - 1e-3, "obstacle on the target");
+            assert!(
+                d >= ob[2] + cfg.env.target_radius + o.clearance - 1e-3,
+                "obstacle on the target"
+            );
             // Distance from the obstacle centre to the start–target segment.
             let (ex, ey) = (t[0] - l[0], t[1] - l[1]);
-            let s = (((ob[0] - l[0]) * ex + (ob[1] - l[1]) * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
+            let s =
+                (((ob[0] - l[0]) * ex + (ob[1] - l[1]) * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
             let (px, py) = (l[0] + s * ex, l[1] + s * ey);
             on_way |= ((ob[0] - px).powi(2) + (ob[1] - py).powi(2)).sqrt() < ob[2] + 25.0;
         }
         blocked += on_way as usize;
     }
-    assert!(blocked > n * 8 / 10, "only {blocked}/{n} episodes have an obstacle in the formation's way");
+    assert!(
+        blocked > n * 8 / 10,
+        "only {blocked}/{n} episodes have an obstacle in the formation's way"
+    );
 }
 
 #[test]

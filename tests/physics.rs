@@ -9,7 +9,15 @@ use std::f32::consts::PI;
 use shoal::simulate::{Segment, plant_of, simulate};
 use shoal::vehicle::{Plant, Preset, VehicleState, rk4_step};
 
-fn run(plant: &Plant, s0: VehicleState, x_prop: f32, rudder: f32, current: (f32, f32), dt: f32, secs: f32) -> Vec<VehicleState> {
+fn run(
+    plant: &Plant,
+    s0: VehicleState,
+    x_prop: f32,
+    rudder: f32,
+    current: (f32, f32),
+    dt: f32,
+    secs: f32,
+) -> Vec<VehicleState> {
     let mut s = s0;
     let mut out = vec![s];
     for _ in 0..(secs / dt).round() as usize {
@@ -22,12 +30,27 @@ fn run(plant: &Plant, s0: VehicleState, x_prop: f32, rudder: f32, current: (f32,
 #[test]
 fn thrust_3_64_n_settles_at_1_5_m_s() {
     let p = plant_of(Preset::Paper);
-    let traj = simulate(&p, &[Segment { t_end: 300.0, x_prop: 3.64, rudder: 0.0 }], 0.1, (0.0, 0.0));
+    let traj = simulate(
+        &p,
+        &[Segment {
+            t_end: 300.0,
+            x_prop: 3.64,
+            rudder: 0.0,
+        }],
+        0.1,
+        (0.0, 0.0),
+    );
     let u = traj.last().unwrap().1[3];
-    assert!((u - 1.5).abs() <= 0.015, "surge settled at {u} m/s, want 1.50 ± 1 %");
+    assert!(
+        (u - 1.5).abs() <= 0.015,
+        "surge settled at {u} m/s, want 1.50 ± 1 %"
+    );
     // Settled: the last 10 s change it by less than 0.1 %.
     let u_before = traj[traj.len() - 101].1[3];
-    assert!((u - u_before).abs() < 1.5e-3, "still accelerating: {u_before} → {u}");
+    assert!(
+        (u - u_before).abs() < 1.5e-3,
+        "still accelerating: {u_before} → {u}"
+    );
 }
 
 #[test]
@@ -37,10 +60,25 @@ fn mirrored_rudder_gives_mirrored_turns() {
     let a = run(&p, s0, 8.0, 10f32.to_radians(), (0.0, 0.0), 0.1, 60.0);
     let b = run(&p, s0, 8.0, -10f32.to_radians(), (0.0, 0.0), 0.1, 60.0);
     let turned = a.last().unwrap()[2].abs();
-    assert!(turned > PI / 2.0, "a 10° rudder for 60 s must turn the vehicle (turned {turned} rad)");
+    assert!(
+        turned > PI / 2.0,
+        "a 10° rudder for 60 s must turn the vehicle (turned {turned} rad)"
+    );
     for (sa, sb) in a.iter().zip(&b) {
-        for (i, sign) in [(0, 1.0), (1, -1.0), (2, -1.0), (3, 1.0), (4, -1.0), (5, -1.0)] {
-            assert!((sa[i] - sign * sb[i]).abs() <= 1e-4 * (1.0 + sa[i].abs()), "component {i}: {} vs {}", sa[i], sb[i]);
+        for (i, sign) in [
+            (0, 1.0),
+            (1, -1.0),
+            (2, -1.0),
+            (3, 1.0),
+            (4, -1.0),
+            (5, -1.0),
+        ] {
+            assert!(
+                (sa[i] - sign * sb[i]).abs() <= 1e-4 * (1.0 + sa[i].abs()),
+                "component {i}: {} vs {}",
+                sa[i],
+                sb[i]
+            );
         }
     }
 }
@@ -49,18 +87,43 @@ fn mirrored_rudder_gives_mirrored_turns() {
 fn positive_rudder_turns_clockwise() {
     // N_uuδr < 0: a positive rudder gives a negative (clockwise, rightward) yaw rate.
     let p = plant_of(Preset::Paper);
-    let a = run(&p, [0.0, 0.0, 0.0, 1.5, 0.0, 0.0], 8.0, 5f32.to_radians(), (0.0, 0.0), 0.1, 5.0);
+    let a = run(
+        &p,
+        [0.0, 0.0, 0.0, 1.5, 0.0, 0.0],
+        8.0,
+        5f32.to_radians(),
+        (0.0, 0.0),
+        0.1,
+        5.0,
+    );
     assert!(a.last().unwrap()[5] < 0.0 && a.last().unwrap()[1] < 0.0);
 }
 
 #[test]
 fn straight_running_with_zero_rudder_stays_straight() {
     let p = plant_of(Preset::Paper);
-    let traj = simulate(&p, &[Segment { t_end: 200.0, x_prop: 13.0, rudder: 0.0 }], 0.1, (0.0, 0.0));
+    let traj = simulate(
+        &p,
+        &[Segment {
+            t_end: 200.0,
+            x_prop: 13.0,
+            rudder: 0.0,
+        }],
+        0.1,
+        (0.0, 0.0),
+    );
     let end = traj.last().unwrap().1;
-    assert!(end[0] > 300.0, "full thrust for 200 s covers > 300 m (got {})", end[0]);
+    assert!(
+        end[0] > 300.0,
+        "full thrust for 200 s covers > 300 m (got {})",
+        end[0]
+    );
     for (_, s) in &traj {
-        assert_eq!([s[1], s[2], s[4], s[5]], [0.0; 4], "no sway, heading or yaw without rudder");
+        assert_eq!(
+            [s[1], s[2], s[4], s[5]],
+            [0.0; 4],
+            "no sway, heading or yaw without rudder"
+        );
     }
 }
 
@@ -68,9 +131,28 @@ fn straight_running_with_zero_rudder_stays_straight() {
 fn prestero_preset_damps_sway_more() {
     // An initial sway of 0.3 m/s at cruise speed: the larger cross-flow drag kills it faster.
     let s0 = [0.0, 0.0, 0.0, 1.5, 0.3, 0.0];
-    let paper = run(&plant_of(Preset::Paper), s0, 3.64, 0.0, (0.0, 0.0), 0.01, 1.0);
-    let prestero = run(&plant_of(Preset::Prestero), s0, 3.64, 0.0, (0.0, 0.0), 0.01, 1.0);
-    let (vp, vq) = (paper.last().unwrap()[4].abs(), prestero.last().unwrap()[4].abs());
+    let paper = run(
+        &plant_of(Preset::Paper),
+        s0,
+        3.64,
+        0.0,
+        (0.0, 0.0),
+        0.01,
+        1.0,
+    );
+    let prestero = run(
+        &plant_of(Preset::Prestero),
+        s0,
+        3.64,
+        0.0,
+        (0.0, 0.0),
+        0.01,
+        1.0,
+    );
+    let (vp, vq) = (
+        paper.last().unwrap()[4].abs(),
+        prestero.last().unwrap()[4].abs(),
+    );
     assert!(vq < 0.5 * vp, "after 1 s: |v| paper {vp}, prestero {vq}");
 }
 
@@ -81,24 +163,46 @@ fn rk4_at_0_1_s_agrees_with_0_01_s_within_0_1_percent_of_distance() {
     let rudder = 10f32.to_radians();
     let coarse = run(&p, s0, 8.0, rudder, (0.0, 0.0), 0.1, 100.0);
     let fine = run(&p, s0, 8.0, rudder, (0.0, 0.0), 0.01, 100.0);
-    let path: f32 = fine.windows(2).map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt()).sum();
+    let path: f32 = fine
+        .windows(2)
+        .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt())
+        .sum();
     for (k, c) in coarse.iter().enumerate() {
         let f = fine[10 * k];
         let err = ((c[0] - f[0]).powi(2) + (c[1] - f[1]).powi(2)).sqrt();
-        assert!(err <= 1e-3 * path, "t = {} s: position differs by {err} m over a {path} m path", k as f32 * 0.1);
+        assert!(
+            err <= 1e-3 * path,
+            "t = {} s: position differs by {err} m over a {path} m path",
+            k as f32 * 0.1
+        );
     }
-    assert!(fine.last().unwrap()[2].abs() > 2.0 * PI, "the test must turn through at least a full circle");
+    assert!(
+        fine.last().unwrap()[2].abs() > 2.0 * PI,
+        "the test must turn through at least a full circle"
+    );
 }
 
 #[test]
 fn short_rudder_pulse_leaves_a_steady_turn() {
     // Directional instability: after a 2 s, 5° pulse the yaw rate does not decay back to zero.
     let p = plant_of(Preset::Paper);
-    let after_pulse = run(&p, [0.0, 0.0, 0.0, 1.5, 0.0, 0.0], 3.64, 5f32.to_radians(), (0.0, 0.0), 0.1, 2.0);
+    let after_pulse = run(
+        &p,
+        [0.0, 0.0, 0.0, 1.5, 0.0, 0.0],
+        3.64,
+        5f32.to_radians(),
+        (0.0, 0.0),
+        0.1,
+        2.0,
+    );
     let s = *after_pulse.last().unwrap();
     let later = run(&p, s, 3.64, 0.0, (0.0, 0.0), 0.1, 60.0);
     let r_end = later.last().unwrap()[5];
-    assert!(r_end.abs() > 0.5 * s[5].abs(), "yaw rate decayed from {} to {r_end}: the plant would be stable", s[5]);
+    assert!(
+        r_end.abs() > 0.5 * s[5].abs(),
+        "yaw rate decayed from {} to {r_end}: the plant would be stable",
+        s[5]
+    );
 }
 
 #[test]
@@ -111,8 +215,14 @@ fn vehicle_at_rest_in_the_water_drifts_with_the_current() {
     let s0 = [0.0, 0.0, 0.0, vc * beta.cos(), vc * beta.sin(), 0.0];
     let traj = run(&p, s0, 0.0, 0.0, (vc, beta), 0.1, 100.0);
     let s = traj.last().unwrap();
-    assert!((s[3] - s0[3]).abs() < 1e-5 && (s[4] - s0[4]).abs() < 1e-5 && s[5].abs() < 1e-6, "{s:?}");
-    assert!((s[0] - 100.0 * s0[3]).abs() < 1e-2 && (s[1] - 100.0 * s0[4]).abs() < 1e-2, "{s:?}");
+    assert!(
+        (s[3] - s0[3]).abs() < 1e-5 && (s[4] - s0[4]).abs() < 1e-5 && s[5].abs() < 1e-6,
+        "{s:?}"
+    );
+    assert!(
+        (s[0] - 100.0 * s0[3]).abs() < 1e-2 && (s[1] - 100.0 * s0[4]).abs() < 1e-2,
+        "{s:?}"
+    );
 }
 
 #[test]
@@ -120,9 +230,16 @@ fn following_current_adds_to_ground_speed() {
     // A head current (β − ψ = π) is left out: f32 sin(π) ≈ −8.7e-8 seeds the yaw instability.
     let p = plant_of(Preset::Paper);
     let s0 = [0.0, 0.0, 0.0, 1.5, 0.0, 0.0];
-    let still = run(&p, s0, 3.64, 0.0, (0.0, 0.0), 0.1, 60.0).last().unwrap()[3];
-    let follow = run(&p, s0, 3.64, 0.0, (0.2, 0.0), 0.1, 60.0).last().unwrap()[3];
-    assert!((follow - still - 0.2).abs() < 0.01, "ground surge {still} still vs {follow} following");
+    let still = run(&p, s0, 3.64, 0.0, (0.0, 0.0), 0.1, 60.0)
+        .last()
+        .unwrap()[3];
+    let follow = run(&p, s0, 3.64, 0.0, (0.2, 0.0), 0.1, 60.0)
+        .last()
+        .unwrap()[3];
+    assert!(
+        (follow - still - 0.2).abs() < 0.01,
+        "ground surge {still} still vs {follow} following"
+    );
 }
 
 #[test]
@@ -130,7 +247,18 @@ fn yaw_perturbation_grows_faster_than_one_decision_can_ignore() {
     // The measured e-folding time of a yaw-rate perturbation at 1.5 m/s is ~1.2 s, which is why the
     // decision interval defaults to 0.5 s (see MODEL.md). Growth over 4 s: ×29.
     let p = plant_of(Preset::Paper);
-    let traj = run(&p, [0.0, 0.0, 0.0, 1.5, 0.0, 1e-6], 3.64, 0.0, (0.0, 0.0), 0.1, 4.0);
+    let traj = run(
+        &p,
+        [0.0, 0.0, 0.0, 1.5, 0.0, 1e-6],
+        3.64,
+        0.0,
+        (0.0, 0.0),
+        0.1,
+        4.0,
+    );
     let growth = traj.last().unwrap()[5] / 1e-6;
-    assert!(growth > 10.0 && growth < 100.0, "yaw-rate growth over 4 s: ×{growth}");
+    assert!(
+        growth > 10.0 && growth < 100.0,
+        "yaw-rate growth over 4 s: ×{growth}"
+    );
 }

@@ -20,7 +20,14 @@ fn posed(cfg: &Config) -> BatchedEnv {
     let h = PI / 2.0;
     row.veh[0] = [l[0], l[1], h, 1.5, 0.0, 0.0];
     for (v, lam) in [(1, 150f32.to_radians()), (2, -150f32.to_radians())] {
-        row.veh[v] = [l[0] + 25.0 * (h + lam).cos(), l[1] + 25.0 * (h + lam).sin(), h, 1.5, 0.0, 0.0];
+        row.veh[v] = [
+            l[0] + 25.0 * (h + lam).cos(),
+            l[1] + 25.0 * (h + lam).sin(),
+            h,
+            1.5,
+            0.0,
+            0.0,
+        ];
     }
     row.target = [250.0, 500.0];
     row.obstacles.fill([0.0; 3]);
@@ -31,7 +38,9 @@ fn posed(cfg: &Config) -> BatchedEnv {
 
 /// Cruise thrust 3.64 N (a = (3.64 − 8)/5), zero rudder, for every vehicle.
 fn cruise(nveh: usize) -> Vec<f32> {
-    (0..nveh * 2).map(|j| if j % 2 == 0 { (3.64 - 8.0) / 5.0 } else { 0.0 }).collect()
+    (0..nveh * 2)
+        .map(|j| if j % 2 == 0 { (3.64 - 8.0) / 5.0 } else { 0.0 })
+        .collect()
 }
 
 fn terms_of(env: &BatchedEnv, v: usize) -> [f32; NUM_TERMS] {
@@ -51,17 +60,33 @@ fn approach_1_terms_match_hand_computation() {
     assert!(l[term::TARGET].abs() < TOL);
     // Eq. 12: d_LO = √(18² + (y−250)²), d_avoid = 0.5 + 5 + 14.
     let d = (18f32.powi(2) + (y - 250.0).powi(2)).sqrt();
-    assert!((l[term::OBSTACLE] - (d - 19.5)).abs() < TOL, "{} vs {}", l[term::OBSTACLE], d - 19.5);
+    assert!(
+        (l[term::OBSTACLE] - (d - 19.5)).abs() < TOL,
+        "{} vs {}",
+        l[term::OBSTACLE],
+        d - 19.5
+    );
     // Eq. 14: followers are 25 m away, beyond 2·(0.5 + 5) = 11 m.
     assert_eq!(l[term::COLLISION_AVOID], 0.0);
     // Eq. 15, normalised: −3.64/13 and 0.
     assert!((l[term::THRUST] + 3.64 / 13.0).abs() < 1e-5);
     assert_eq!(l[term::RUDDER], 0.0);
-    assert_eq!([l[term::DISTANCE], l[term::ANGLE], l[term::GOAL], l[term::FAILURE]], [0.0; 4]);
+    assert_eq!(
+        [
+            l[term::DISTANCE],
+            l[term::ANGLE],
+            l[term::GOAL],
+            l[term::FAILURE]
+        ],
+        [0.0; 4]
+    );
     // Followers: on their slots (eqs 17–18) and F2 (at (262.5, 228.3)) outside the obstacle's d_avoid.
     for v in [1, 2] {
         let f = terms_of(&env, v);
-        assert!(f[term::DISTANCE].abs() < TOL && f[term::ANGLE].abs() < TOL, "F{v}: {f:?}");
+        assert!(
+            f[term::DISTANCE].abs() < TOL && f[term::ANGLE].abs() < TOL,
+            "F{v}: {f:?}"
+        );
         assert_eq!(f[term::TARGET], 0.0);
         assert_eq!(f[term::OBSTACLE], 0.0);
     }
@@ -84,9 +109,17 @@ fn approach_2_leader_is_rewarded_on_the_circumcircle() {
     let d_co = ((268.0 - cx) * (268.0f32 - cx) + (250.0 - cy) * (250.0 - cy)).sqrt();
     let want = -((r + 5.0 + 14.0) - d_co);
     let l = terms_of(&env, 0);
-    assert!((l[term::OBSTACLE] - want).abs() < TOL, "{} vs {want}", l[term::OBSTACLE]);
+    assert!(
+        (l[term::OBSTACLE] - want).abs() < TOL,
+        "{} vs {want}",
+        l[term::OBSTACLE]
+    );
     for v in [1, 2] {
-        assert_eq!(terms_of(&env, v)[term::OBSTACLE], 0.0, "approach 2 followers have no obstacle term");
+        assert_eq!(
+            terms_of(&env, v)[term::OBSTACLE],
+            0.0,
+            "approach 2 followers have no obstacle term"
+        );
     }
 }
 
@@ -99,13 +132,25 @@ fn formation_errors_are_scaled_distance_and_wrapped_angle() {
     env.refresh_obs();
     env.step(&cruise(3));
     let f = terms_of(&env, 1);
-    assert!((f[term::DISTANCE] + 0.2).abs() < TOL, "{}", f[term::DISTANCE]);
-    assert!((f[term::ANGLE] + 30f32.to_radians()).abs() < TOL, "{}", f[term::ANGLE]);
+    assert!(
+        (f[term::DISTANCE] + 0.2).abs() < TOL,
+        "{}",
+        f[term::DISTANCE]
+    );
+    assert!(
+        (f[term::ANGLE] + 30f32.to_radians()).abs() < TOL,
+        "{}",
+        f[term::ANGLE]
+    );
     // The observation (eq. 9) carries the signed errors.
     let p = env.params().clone();
     let o = env.output().obs_of(&p, 0, 1);
     assert!((o[0] - 0.2).abs() < TOL, "e_d {}", o[0]);
-    assert!((o[1] - (-PI - 150f32.to_radians() + 2.0 * PI)).abs() < TOL, "e_A {}", o[1]);
+    assert!(
+        (o[1] - (-PI - 150f32.to_radians() + 2.0 * PI)).abs() < TOL,
+        "e_A {}",
+        o[1]
+    );
 }
 
 #[test]
@@ -118,7 +163,10 @@ fn auvs_inside_the_safety_distance_are_penalised_and_collisions_fail() {
     env.refresh_obs();
     env.step(&cruise(3));
     let (a, b) = (terms_of(&env, 1), terms_of(&env, 2));
-    assert!((a[term::COLLISION_AVOID] + 5.0).abs() < TOL && (b[term::COLLISION_AVOID] + 5.0).abs() < TOL);
+    assert!(
+        (a[term::COLLISION_AVOID] + 5.0).abs() < TOL
+            && (b[term::COLLISION_AVOID] + 5.0).abs() < TOL
+    );
     assert_eq!(a[term::FAILURE], 0.0);
     // Shells overlapping (0.8 m apart < 1 m): both fail and the episode terminates.
     let mut env = posed(&cfg);
@@ -147,7 +195,10 @@ fn collinear_formation_gives_finite_rewards_and_observations() {
     assert!(env.output().obs.iter().all(|x| x.is_finite()));
     let out = env.step(&cruise(3));
     assert!(out.reward.iter().all(|r| r.is_finite()) && out.obs.iter().all(|x| x.is_finite()));
-    assert!(out.terms[term::OBSTACLE] < 0.0, "the enclosing circle still sees the obstacle");
+    assert!(
+        out.terms[term::OBSTACLE] < 0.0,
+        "the enclosing circle still sees the obstacle"
+    );
 }
 
 #[test]
@@ -161,13 +212,26 @@ fn five_vehicle_tree_measures_each_follower_against_its_own_leader() {
     let h = PI / 2.0;
     let f1 = env.rows()[0].veh[1];
     let b = h + 150f32.to_radians();
-    env.rows_mut()[0].veh[3] = [f1[0] + 25.0 * b.cos(), f1[1] + 25.0 * b.sin(), h, 0.0, 0.0, 0.0];
+    env.rows_mut()[0].veh[3] = [
+        f1[0] + 25.0 * b.cos(),
+        f1[1] + 25.0 * b.sin(),
+        h,
+        0.0,
+        0.0,
+        0.0,
+    ];
     env.refresh_obs();
     let p = env.params().clone();
     let o3 = env.output().obs_of(&p, 0, 3).to_vec();
     let o1 = env.output().obs_of(&p, 0, 1).to_vec();
-    assert!(o3[0].abs() < 1e-4 && o3[1].abs() < 1e-4, "F3 on its slot relative to F1: {o3:?}");
-    assert!(o1[0].abs() > 0.1, "F1 is not on its slot relative to the leader: {o1:?}");
+    assert!(
+        o3[0].abs() < 1e-4 && o3[1].abs() < 1e-4,
+        "F3 on its slot relative to F1: {o3:?}"
+    );
+    assert!(
+        o1[0].abs() > 0.1,
+        "F1 is not on its slot relative to the leader: {o1:?}"
+    );
     let out = env.step(&vec![0.0; 10]);
     assert_eq!(out.reward.len(), 5);
     assert!(out.reward.iter().all(|r| r.is_finite()));
