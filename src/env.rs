@@ -51,6 +51,10 @@ mod reset_index {
     pub const NAV: u32 = 4 << 16;
 }
 
+/// Below this many rows `step` runs inline even with a pool (measured: waking a 2-thread pool
+/// costs more than stepping 64 formations; see BENCHMARKS.md).
+pub const PARALLEL_MIN_ROWS: usize = 128;
+
 /// Placement attempts per obstacle before it is left out of the episode.
 pub const OBSTACLE_TRIES: u32 = 32;
 
@@ -233,18 +237,24 @@ pub struct BatchedEnv {
     rows: Vec<RowState>,
     out: StepOutput,
     step: u32,
-    pool: rayon::ThreadPool,
+    /// Worker pool; `None` runs every row on the calling thread.
+    pool: Option<rayon::ThreadPool>,
 }
 
 impl BatchedEnv {
-    /// `n` formations under `cfg`, on `threads` worker threads (0 = one per core), reset with
-    /// step key 0.
+    /// `n` formations under `cfg`, on `threads` worker threads (0 = one per core, 1 = the calling
+    /// thread only), reset with step key 0.
     pub fn new(cfg: &Config, n: usize, threads: usize) -> Result<Self, InputError> {
         let params = EnvParams::new(cfg)?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| InputError::new(format!("cannot start {threads} threads: {e}")))?;
+        let pool = match threads {
+            1 => None,
+            _ => Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .map_err(|e| InputError::new(format!("cannot start {threads} threads: {e}")))?,
+            ),
+        };
         let rows = vec![empty_row(&params); n];
         let out = StepOutput::new(n, &params);
         let mut env = BatchedEnv {
@@ -262,16 +272,17 @@ impl BatchedEnv {
     pub fn reset_all(&mut self) {
         self.step = 0;
         let p = &self.params;
-        let rows = (&mut self.rows[..], self.out.obs.par_chunks_mut(p.obs_row));
-        self.pool.install(|| {
-            rows.into_par_iter()
-                .enumerate()
-                .for_each(|(i, (row, obs))| {
-                    let key = Key::new(p.cfg.seed, i as u32, 0);
-                    reset_row(p, key, row);
-                    observe(p, key, row, obs);
-                })
-        });
+        for_each_row(
+            &self.pool,
+            &mut self.rows,
+            &mut self.out.obs,
+            p.obs_row,
+            |i, row, obs| {
+                let key = Key::new(p.cfg.seed, i as u32, 0);
+                reset_row(p, key, row);
+                observe(p, key, row, obs);
+            },
+        );
         self.out.final_obs.copy_from_slice(&self.out.obs);
     }
 
@@ -283,6 +294,27 @@ impl BatchedEnv {
         self.step += 1;
         let k = self.step;
         let o = &mut self.out;
+        let Some(pool) = self.pool.as_ref().filter(|_| n >= PARALLEL_MIN_ROWS) else {
+            // One thread, or too few rows to pay for waking the pool: run inline.
+            let (r, t) = (p.obs_row, NUM_TERMS);
+            for (i, row) in self.rows.iter_mut().enumerate() {
+                let out = RowOut {
+                    obs: &mut o.obs[i * r..(i + 1) * r],
+                    final_obs: &mut o.final_obs[i * r..(i + 1) * r],
+                    reward: &mut o.reward[i * nveh..(i + 1) * nveh],
+                    terms: &mut o.terms[i * nveh * t..(i + 1) * nveh * t],
+                    episode_return: &mut o.episode_return[i * nveh..(i + 1) * nveh],
+                };
+                let act = &actions[i * nveh * 2..(i + 1) * nveh * 2];
+                (
+                    o.terminated[i],
+                    o.truncated[i],
+                    o.events[i],
+                    o.episode_length[i],
+                ) = step_row(p, Key::new(p.cfg.seed, i as u32, k), row, act, out);
+            }
+            return &self.out;
+        };
         let rows = (
             &mut self.rows[..],
             actions.par_chunks(nveh * 2),
@@ -296,7 +328,7 @@ impl BatchedEnv {
             &mut o.events[..],
             &mut o.episode_length[..],
         );
-        self.pool.install(|| {
+        pool.install(|| {
             rows.into_par_iter().enumerate().with_min_len(16).for_each(
                 |(
                     i,
@@ -343,15 +375,16 @@ impl BatchedEnv {
     pub fn refresh_obs(&mut self) {
         let p = &self.params;
         let k = self.step;
-        let rows = (&mut self.rows[..], self.out.obs.par_chunks_mut(p.obs_row));
-        self.pool.install(|| {
-            rows.into_par_iter()
-                .enumerate()
-                .for_each(|(i, (row, obs))| {
-                    fill_history(p, row);
-                    observe(p, Key::new(p.cfg.seed, i as u32, k), row, obs);
-                })
-        });
+        for_each_row(
+            &self.pool,
+            &mut self.rows,
+            &mut self.out.obs,
+            p.obs_row,
+            |i, row, obs| {
+                fill_history(p, row);
+                observe(p, Key::new(p.cfg.seed, i as u32, k), row, obs);
+            },
+        );
         self.out.final_obs.copy_from_slice(&self.out.obs);
     }
 
@@ -368,6 +401,29 @@ impl BatchedEnv {
     /// Steps taken since the last `reset_all`.
     pub fn step_count(&self) -> u32 {
         self.step
+    }
+}
+
+/// Runs `f(row index, row, its observation slice)` over all rows, on the pool or inline.
+fn for_each_row(
+    pool: &Option<rayon::ThreadPool>,
+    rows: &mut [RowState],
+    obs: &mut [f32],
+    obs_row: usize,
+    f: impl Fn(usize, &mut RowState, &mut [f32]) + Sync + Send,
+) {
+    match pool {
+        None => rows
+            .iter_mut()
+            .zip(obs.chunks_mut(obs_row))
+            .enumerate()
+            .for_each(|(i, (r, o))| f(i, r, o)),
+        Some(pool) => pool.install(|| {
+            rows.par_iter_mut()
+                .zip(obs.par_chunks_mut(obs_row))
+                .enumerate()
+                .for_each(|(i, (r, o))| f(i, r, o))
+        }),
     }
 }
 

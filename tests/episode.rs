@@ -136,7 +136,7 @@ fn reaching_the_target_terminates_with_success() {
 fn same_seed_same_rollout_other_seed_other_rollout_any_thread_count() {
     let mut cfg = Config::default();
     all_on(&mut cfg);
-    let n = 64;
+    let n = 2 * shoal::env::PARALLEL_MIN_ROWS; // large enough that 2 threads really use the pool
     let run = |cfg: &Config, threads: usize| {
         let mut env = BatchedEnv::new(cfg, n, threads).unwrap();
         let mut actions = vec![0.0; n * 6];
