@@ -841,7 +841,8 @@ fn delay_substeps(p: &EnvParams, key: Key, link: u32) -> usize {
     let f_max = 1.0 - (-(d.max * d.max) / (2.0 * sigma * sigma)).exp();
     let u = uniform01(key, Stream::Delay, link);
     let tau = sigma * (-2.0 * (1.0 - u * f_max).ln()).sqrt();
-    ((tau / p.cfg.vehicle.dt).round() as usize).min(p.ring_len - 1)
+    // floor(x + 0.5), not round(): WGSL's round() breaks ties to even, Rust's away from zero.
+    ((tau / p.cfg.vehicle.dt + 0.5).floor() as usize).min(p.ring_len - 1)
 }
 
 /// Observations of every vehicle (eqs 8–9, or the extended variant) from measured, delayed states,

@@ -10,11 +10,14 @@
 //! - [`geometry`]: angle wrapping, formation geometry, circumcircle, sonar slots.
 //! - [`reward`]: the reward terms of eqs 11–19.
 //! - [`env`]: the batched CPU reference environment.
+//! - [`wgsl_env`]: the WGSL twin of the environment on a wgpu device, on burn tensors.
+//! - [`device`]: `--device auto|gpu|software|cpu`.
 //! - [`simulate`]: the open-loop single-vehicle simulator behind `trainer simulate`.
 //! - [`rollout`]: a batched rollout with a random policy behind `trainer rollout`.
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod device;
 pub mod env;
 pub mod error;
 pub mod geometry;
@@ -23,3 +26,4 @@ pub mod rng;
 pub mod rollout;
 pub mod simulate;
 pub mod vehicle;
+pub mod wgsl_env;

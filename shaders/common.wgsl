@@ -1,0 +1,203 @@
+// shoal — WGSL twins of src/rng.rs, src/vehicle.rs, src/geometry.rs and src/reward.rs.
+// Every function has a Rust twin of the same name and keeps its order of operations; the kernels
+// (env.wgsl, probe.wgsl) are this file plus their own part, joined on the host (src/wgsl_env.rs).
+
+const PI: f32 = 3.14159265358979323846;
+const TAU: f32 = 6.28318530717958647692;
+const MAX_SLOTS: u32 = 8u;
+const PAIR_BIT: u32 = 0x80000000u;
+
+// ── rng.rs ───────────────────────────────────────────────────────────────────────────────────
+const STREAM_RESET: u32 = 1u;
+const STREAM_CURRENT: u32 = 2u;
+const STREAM_DELAY: u32 = 3u;
+const STREAM_NAV: u32 = 4u;
+const STREAM_EXPLORATION: u32 = 5u;
+
+struct Key {
+    seed_lo: u32,
+    seed_hi: u32,
+    env: u32,
+    step: u32,
+}
+
+fn mix32(x0: u32) -> u32 {
+    var x = x0;
+    x = x ^ (x >> 16u);
+    x = x * 0x7feb352du;
+    x = x ^ (x >> 15u);
+    x = x * 0x846ca68bu;
+    x = x ^ (x >> 16u);
+    return x;
+}
+
+fn draw_u32(key: Key, stream: u32, index: u32) -> u32 {
+    var h = mix32(key.seed_lo ^ 0x9e3779b9u);
+    h = mix32(h ^ key.seed_hi);
+    h = mix32(h ^ key.env);
+    h = mix32(h ^ key.step);
+    h = mix32(h ^ stream);
+    return mix32(h ^ index);
+}
+
+fn uniform01(key: Key, stream: u32, index: u32) -> f32 {
+    return f32(draw_u32(key, stream, index) >> 8u) * (1.0 / 16777216.0);
+}
+
+fn uniform01_open(key: Key, stream: u32, index: u32) -> f32 {
+    return f32((draw_u32(key, stream, index) >> 8u) + 1u) * (1.0 / 16777216.0);
+}
+
+fn uniform_range(key: Key, stream: u32, index: u32, lo: f32, hi: f32) -> f32 {
+    return lo + (hi - lo) * uniform01(key, stream, index);
+}
+
+fn normal(key: Key, stream: u32, index: u32) -> f32 {
+    let u1 = uniform01_open(key, stream, index);
+    let u2 = uniform01(key, stream, index | PAIR_BIT);
+    return sqrt(-2.0 * log(u1)) * cos(TAU * u2);
+}
+
+// ── vehicle.rs ───────────────────────────────────────────────────────────────────────────────
+struct State6 {
+    s: array<f32, 6>,
+}
+
+fn action_to_inputs(a_thrust: f32, a_rudder: f32) -> vec2<f32> {
+    let at = clamp(a_thrust, -1.0, 1.0);
+    let ar = clamp(a_rudder, -1.0, 1.0);
+    let mid = 0.5 * (params.thrust_min + params.thrust_max);
+    let half = 0.5 * (params.thrust_max - params.thrust_min);
+    return vec2<f32>(mid + half * at, params.rudder_max * ar);
+}
+
+fn derivs(st: State6, x_prop: f32, delta_r: f32, vc: f32, beta_c: f32) -> State6 {
+    let c = params.coef;
+    let psi = st.s[2];
+    let u = st.s[3];
+    let v = st.s[4];
+    let r = st.s[5];
+    let sp = sin(psi);
+    let cp = cos(psi);
+    let rel = beta_c - psi;
+    let ur = u - vc * cos(rel);
+    let vr = v - vc * sin(rel);
+    let fu = c.m * (vr * r + c.x_g * r * r) + c.x_uu * abs(ur) * ur + c.x_vr * vr * r + c.x_rr * r * r + x_prop;
+    let fv = -c.m * (ur * r - c.y_g * r * r)
+        + c.y_vv * abs(vr) * vr
+        + c.y_rr * abs(r) * r
+        + c.y_ur * ur * r
+        + c.y_uv * ur * vr
+        + c.y_uud * ur * ur * delta_r;
+    let fr = -c.m * (c.x_g * ur * r + c.y_g * vr * r)
+        + c.n_vv * abs(vr) * vr
+        + c.n_rr * abs(r) * r
+        + c.n_ur * ur * r
+        + c.n_uv * ur * vr
+        + c.n_uud * ur * ur * delta_r;
+    let mi = params.m_inv;
+    var out: State6;
+    out.s[0] = cp * u - sp * v;
+    out.s[1] = sp * u + cp * v;
+    out.s[2] = r;
+    out.s[3] = mi[0] * fu + mi[1] * fv + mi[2] * fr;
+    out.s[4] = mi[3] * fu + mi[4] * fv + mi[5] * fr;
+    out.s[5] = mi[6] * fu + mi[7] * fv + mi[8] * fr;
+    return out;
+}
+
+fn add_scaled(st: State6, k: State6, h: f32) -> State6 {
+    var out = st;
+    for (var i = 0u; i < 6u; i++) {
+        out.s[i] = st.s[i] + h * k.s[i];
+    }
+    return out;
+}
+
+fn rk4_step(st: State6, x_prop: f32, delta_r: f32, vc: f32, beta_c: f32, dt: f32) -> State6 {
+    let k1 = derivs(st, x_prop, delta_r, vc, beta_c);
+    let s2 = add_scaled(st, k1, 0.5 * dt);
+    let k2 = derivs(s2, x_prop, delta_r, vc, beta_c);
+    let s3 = add_scaled(st, k2, 0.5 * dt);
+    let k3 = derivs(s3, x_prop, delta_r, vc, beta_c);
+    let s4 = add_scaled(st, k3, dt);
+    let k4 = derivs(s4, x_prop, delta_r, vc, beta_c);
+    var out = st;
+    for (var i = 0u; i < 6u; i++) {
+        out.s[i] = st.s[i] + dt / 6.0 * (k1.s[i] + 2.0 * k2.s[i] + 2.0 * k3.s[i] + k4.s[i]);
+    }
+    return out;
+}
+
+// ── geometry.rs ──────────────────────────────────────────────────────────────────────────────
+const COLLINEAR_SIN: f32 = 1e-6;
+
+fn wrap_pi(a: f32) -> f32 {
+    return a - TAU * floor((a + PI) / TAU);
+}
+
+fn relative_bearing(x: f32, y: f32, psi: f32, px: f32, py: f32) -> f32 {
+    return wrap_pi(atan2(py - y, px - x) - psi);
+}
+
+// Returns (d_FL, λ_FL).
+fn formation_geometry(lx: f32, ly: f32, lpsi: f32, fx: f32, fy: f32) -> vec2<f32> {
+    let dx = fx - lx;
+    let dy = fy - ly;
+    return vec2<f32>(sqrt(dx * dx + dy * dy), relative_bearing(lx, ly, lpsi, fx, fy));
+}
+
+// Circle as (x, y, r).
+fn longest_side_circle(a: vec2<f32>, b: vec2<f32>, c: vec2<f32>) -> vec3<f32> {
+    let ab = (a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y);
+    let bc = (b.x - c.x) * (b.x - c.x) + (b.y - c.y) * (b.y - c.y);
+    let ca = (c.x - a.x) * (c.x - a.x) + (c.y - a.y) * (c.y - a.y);
+    var p = c;
+    var q = a;
+    var l2 = ca;
+    if (ab >= bc && ab >= ca) {
+        p = a;
+        q = b;
+        l2 = ab;
+    } else if (bc >= ca) {
+        p = b;
+        q = c;
+        l2 = bc;
+    }
+    return vec3<f32>(0.5 * (p.x + q.x), 0.5 * (p.y + q.y), 0.5 * sqrt(l2));
+}
+
+fn circumcircle(a: vec2<f32>, b: vec2<f32>, c: vec2<f32>) -> vec3<f32> {
+    let bx = b.x - a.x;
+    let by = b.y - a.y;
+    let cx = c.x - a.x;
+    let cy = c.y - a.y;
+    let b2 = bx * bx + by * by;
+    let c2 = cx * cx + cy * cy;
+    let d = 2.0 * (bx * cy - by * cx);
+    if (abs(d) <= 2.0 * COLLINEAR_SIN * sqrt(b2 * c2) || b2 == 0.0 || c2 == 0.0) {
+        return longest_side_circle(a, b, c);
+    }
+    let ux = (cy * b2 - by * c2) / d;
+    let uy = (bx * c2 - cx * b2) / d;
+    return vec3<f32>(a.x + ux, a.y + uy, sqrt(ux * ux + uy * uy));
+}
+
+// ── reward.rs ────────────────────────────────────────────────────────────────────────────────
+const NUM_TERMS: u32 = 9u;
+const T_TARGET: u32 = 0u;
+const T_OBSTACLE: u32 = 1u;
+const T_COLLISION_AVOID: u32 = 2u;
+const T_THRUST: u32 = 3u;
+const T_RUDDER: u32 = 4u;
+const T_DISTANCE: u32 = 5u;
+const T_ANGLE: u32 = 6u;
+const T_GOAL: u32 = 7u;
+const T_FAILURE: u32 = 8u;
+
+fn avoid_penalty(d: f32, d_avoid: f32) -> f32 {
+    if (d > d_avoid) {
+        return 0.0;
+    }
+    return -abs(d_avoid - d);
+}
