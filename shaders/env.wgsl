@@ -610,6 +610,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (env >= stepinfo[1]) {
         return;
     }
+    // Every binding must be statically used, or the pipeline layout drops it and burn's argument
+    // list no longer matches (the reset body touches neither actions nor the step outputs).
+    _ = actions[0];
+    _ = reward[0];
+    _ = terms_out[0];
+    _ = done[0];
+    _ = ep_ret_out[0];
     load_row(env);
     let key = row_key(env);
     {{ kernel }}

@@ -36,7 +36,9 @@ impl std::str::FromStr for DeviceChoice {
             "gpu" => Ok(DeviceChoice::Gpu),
             "software" => Ok(DeviceChoice::Software),
             "cpu" => Ok(DeviceChoice::Cpu),
-            _ => Err(InputError::new(format!("--device: expected auto, gpu, software or cpu (got `{s}`)"))),
+            _ => Err(InputError::new(format!(
+                "--device: expected auto, gpu, software or cpu (got `{s}`)"
+            ))),
         }
     }
 }
@@ -67,7 +69,15 @@ impl Opened {
     /// One line for logs and benchmark tables.
     pub fn describe(&self) -> String {
         match self {
-            Opened::Wgpu(d) => format!("{} ({})", d.name, if d.software { "software wgpu adapter" } else { "wgpu GPU" }),
+            Opened::Wgpu(d) => format!(
+                "{} ({})",
+                d.name,
+                if d.software {
+                    "software wgpu adapter"
+                } else {
+                    "wgpu GPU"
+                }
+            ),
             Opened::Cpu => "CPU reference".to_string(),
         }
     }

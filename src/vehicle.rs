@@ -17,7 +17,9 @@ use serde::{Deserialize, Serialize};
 /// Hydrodynamic coefficients and rigid-body data of one vehicle (Table 2 names, SI units).
 /// `repr(C)` and `Pod`: uploaded as is into the WGSL `Coef` struct (`shaders/params.wgsl`).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Serialize, Deserialize, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[allow(missing_docs)] // field names are the paper's symbols; units in Table 1
 pub struct Coefficients {
     pub m: f32,

@@ -30,6 +30,9 @@ pub const COMMON_WGSL: &str = include_str!("../shaders/common.wgsl");
 /// `shaders/env.wgsl`.
 pub const ENV_WGSL: &str = include_str!("../shaders/env.wgsl");
 
+/// `shaders/probe.wgsl` (test kernel: raw generator draws).
+pub const PROBE_WGSL: &str = include_str!("../shaders/probe.wgsl");
+
 /// Invocations per workgroup (≤ 256 for portability, see DESIGN.md).
 pub const WORKGROUP: u32 = 64;
 
@@ -40,6 +43,8 @@ pub enum Kernel {
     Reset,
     /// One decision of every row with same-step auto-reset.
     Step,
+    /// Test kernel: generator draws for a list of keys (`probe_draws`).
+    Probe,
 }
 
 /// The complete WGSL text of a kernel (what runs, and what the naga test validates).
@@ -47,8 +52,11 @@ pub fn render(kernel: Kernel, wg: u32) -> String {
     let body = match kernel {
         Kernel::Reset => "reset_row(key);\n    observe(key, false);\n    observe(key, true);",
         Kernel::Step => "step_row(key);",
+        Kernel::Probe => return format!("{PARAMS_WGSL}\n{COMMON_WGSL}\n{PROBE_WGSL}"),
     };
-    format!("{PARAMS_WGSL}\n{COMMON_WGSL}\n{ENV_WGSL}").replace("{{ wg }}", &wg.to_string()).replace("{{ kernel }}", body)
+    format!("{PARAMS_WGSL}\n{COMMON_WGSL}\n{ENV_WGSL}")
+        .replace("{{ wg }}", &wg.to_string())
+        .replace("{{ kernel }}", body)
 }
 
 struct EnvKernel {
@@ -99,7 +107,15 @@ impl Layout {
         let off_misc = off_ring + p.ring_len * nveh * 6;
         let off_obst = off_misc + 6;
         let off_ret = off_obst + p.cfg.obstacles.count as usize * 3;
-        Layout { off_veh, off_nav, off_ring, off_misc, off_obst, off_ret, stride: off_ret + nveh }
+        Layout {
+            off_veh,
+            off_nav,
+            off_ring,
+            off_misc,
+            off_obst,
+            off_ret,
+            stride: off_ret + nveh,
+        }
     }
 
     /// Writes a row into its state slice.
@@ -112,7 +128,14 @@ impl Layout {
             out[self.off_ring + 6 * i..self.off_ring + 6 * i + 6].copy_from_slice(s);
         }
         let m = self.off_misc;
-        out[m..m + 6].copy_from_slice(&[row.head as f32, row.t as f32, row.target[0], row.target[1], row.current[0], row.current[1]]);
+        out[m..m + 6].copy_from_slice(&[
+            row.head as f32,
+            row.t as f32,
+            row.target[0],
+            row.target[1],
+            row.current[0],
+            row.current[1],
+        ]);
         for (j, o) in row.obstacles.iter().enumerate() {
             out[self.off_obst + 3 * j..self.off_obst + 3 * j + 3].copy_from_slice(o);
         }
@@ -135,10 +158,12 @@ impl Layout {
         row.target = [m[2], m[3]];
         row.current = [m[4], m[5]];
         for j in 0..row.obstacles.len() {
-            row.obstacles[j].copy_from_slice(&data[self.off_obst + 3 * j..self.off_obst + 3 * j + 3]);
+            row.obstacles[j]
+                .copy_from_slice(&data[self.off_obst + 3 * j..self.off_obst + 3 * j + 3]);
         }
         let n = row.ep_return.len();
-        row.ep_return.copy_from_slice(&data[self.off_ret..self.off_ret + n]);
+        row.ep_return
+            .copy_from_slice(&data[self.off_ret..self.off_ret + n]);
         row
     }
 }
@@ -215,7 +240,8 @@ pub struct GpuParams {
 
 /// Size of `GpuParams` in bytes (also the WGSL struct's size, checked by the naga test).
 pub const GPU_PARAMS_BYTES: usize = std::mem::size_of::<GpuParams>();
-const _: () = assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES));
+const _: () =
+    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES));
 
 impl GpuParams {
     /// Packs the parameters; derived values (radians, φ = exp(−Δt/T), the delay law's mass) are
@@ -329,20 +355,30 @@ pub struct WgslEnv {
 }
 
 fn primitive(t: Tensor<1>) -> CubeTensor {
-    t.try_into_primitive::<Wgpu>().unwrap_or_else(|_| panic!("tensor is not on a wgpu device"))
+    t.try_into_primitive::<Wgpu>()
+        .unwrap_or_else(|_| panic!("tensor is not on a wgpu device"))
 }
 
 impl WgslEnv {
     /// `n` formations under `cfg` on `device` (a wgpu device), reset with step key 0.
     /// `max_binding` is the device's largest storage binding in bytes: a batch that needs more in
     /// one buffer is refused with a message saying what to change.
-    pub fn new(cfg: &Config, n: usize, device: &Device, max_binding: u64) -> Result<Self, InputError> {
+    pub fn new(
+        cfg: &Config,
+        n: usize,
+        device: &Device,
+        max_binding: u64,
+    ) -> Result<Self, InputError> {
         let params = EnvParams::new(cfg)?;
         let layout = Layout::new(&params);
-        let largest = [("state", layout.stride), ("obs", params.obs_row), ("terms", params.nveh * NUM_TERMS)]
-            .into_iter()
-            .max_by_key(|(_, per_row)| *per_row)
-            .unwrap();
+        let largest = [
+            ("state", layout.stride),
+            ("obs", params.obs_row),
+            ("terms", params.nveh * NUM_TERMS),
+        ]
+        .into_iter()
+        .max_by_key(|(_, per_row)| *per_row)
+        .unwrap();
         let need = (n * largest.1 * 4) as u64;
         if need > max_binding {
             let fit = max_binding / (largest.1 as u64 * 4);
@@ -367,7 +403,16 @@ impl WgslEnv {
             t: 0,
             ep_return: vec![0.0; params.nveh],
         };
-        let mut env = WgslEnv { params, layout, n, state, gpu_params, out: None, step: 0, template };
+        let mut env = WgslEnv {
+            params,
+            layout,
+            n,
+            state,
+            gpu_params,
+            out: None,
+            step: 0,
+            template,
+        };
         env.reset_all();
         Ok(env)
     }
@@ -395,13 +440,20 @@ impl WgslEnv {
     /// Resets every row with step key 0.
     pub fn reset_all(&mut self) {
         self.step = 0;
-        let actions = primitive(Tensor::<1>::zeros([self.n * self.params.nveh * 2], &self.device()));
+        let actions = primitive(Tensor::<1>::zeros(
+            [self.n * self.params.nveh * 2],
+            &self.device(),
+        ));
         self.out = Some(self.launch(Kernel::Reset, &actions));
     }
 
     /// One decision of every row; `actions` is a flat `n × nveh × 2` tensor on this device.
     pub fn step(&mut self, actions: Tensor<1>) -> &DeviceOutput {
-        assert_eq!(actions.dims()[0], self.n * self.params.nveh * 2, "actions must be n × nveh × 2");
+        assert_eq!(
+            actions.dims()[0],
+            self.n * self.params.nveh * 2,
+            "actions must be n × nveh × 2"
+        );
         self.step += 1;
         let a = burn::backend::wgpu::into_contiguous(primitive(actions));
         self.out = Some(self.launch(Kernel::Step, &a));
@@ -410,7 +462,10 @@ impl WgslEnv {
 
     /// Uploads host actions and steps (tests and benchmarks).
     pub fn step_host(&mut self, actions: &[f32]) -> &DeviceOutput {
-        let t = Tensor::<1>::from_data(TensorData::new(actions.to_vec(), [actions.len()]), &self.device());
+        let t = Tensor::<1>::from_data(
+            TensorData::new(actions.to_vec(), [actions.len()]),
+            &self.device(),
+        );
         self.step(t)
     }
 
@@ -431,7 +486,13 @@ impl WgslEnv {
         let p = &self.params;
         let alloc = |len: usize| {
             let len = len.max(1);
-            CubeTensor::new_contiguous(c.clone(), s.device.clone(), Shape::new([len]), c.empty(len * 4), DType::F32)
+            CubeTensor::new_contiguous(
+                c.clone(),
+                s.device.clone(),
+                Shape::new([len]),
+                c.empty(len * 4),
+                DType::F32,
+            )
         };
         let obs = alloc(n * p.obs_row);
         let final_obs = alloc(n * p.obs_row);
@@ -441,7 +502,13 @@ impl WgslEnv {
         let episode_return = alloc(n * p.nveh);
         let stepinfo = bytes_tensor(s, bytemuck::cast_slice(&[self.step, n as u32, 0, 0]));
         c.launch(
-            Box::new(SourceKernel::new(EnvKernel { kernel, wg: WORKGROUP }, CubeDim::new_1d(WORKGROUP))),
+            Box::new(SourceKernel::new(
+                EnvKernel {
+                    kernel,
+                    wg: WORKGROUP,
+                },
+                CubeDim::new_1d(WORKGROUP),
+            )),
             CubeCount::Static((n as u32).div_ceil(WORKGROUP).max(1), 1, 1),
             KernelArguments::new().with_buffers(vec![
                 self.gpu_params.handle.clone().binding(),
@@ -487,7 +554,9 @@ impl WgslEnv {
     /// Copies every row's state to the host.
     pub fn read_rows(&self) -> Vec<RowState> {
         let data = host(&Tensor::<1>::from_primitive::<Wgpu>(self.state.clone()));
-        data.chunks(self.layout.stride).map(|c| self.layout.unpack(c, &self.template)).collect()
+        data.chunks(self.layout.stride)
+            .map(|c| self.layout.unpack(c, &self.template))
+            .collect()
     }
 
     /// Replaces every row's state (tests resynchronise the CPU reference and the kernel with it).
@@ -497,7 +566,10 @@ impl WgslEnv {
         for (row, chunk) in rows.iter().zip(data.chunks_mut(self.layout.stride)) {
             self.layout.pack(row, chunk);
         }
-        self.state = primitive(Tensor::<1>::from_data(TensorData::new(data, [self.n * self.layout.stride]), &self.device()));
+        self.state = primitive(Tensor::<1>::from_data(
+            TensorData::new(data, [self.n * self.layout.stride]),
+            &self.device(),
+        ));
     }
 
     /// Blocks until the device has finished all queued work (for timing).
@@ -506,12 +578,57 @@ impl WgslEnv {
     }
 }
 
+/// Runs the probe kernel on `device`: for each key `[seed lo, seed hi, env, step, stream, index]`
+/// returns `[draw_u32, uniform01 bits, normal bits, uniform_range(-3, 5) bits]`.
+pub fn probe_draws(device: &Device, keys: &[[u32; 6]]) -> Vec<[u32; 4]> {
+    let like = primitive(Tensor::<1>::zeros([1], device));
+    let c = like.client.clone();
+    let params = bytes_tensor(&like, bytemuck::bytes_of(&GpuParams::zeroed()));
+    let key_buf = bytes_tensor(&like, bytemuck::cast_slice(keys));
+    let n = keys.len();
+    let out = CubeTensor::new_contiguous(
+        c.clone(),
+        like.device.clone(),
+        Shape::new([4 * n]),
+        c.empty(16 * n),
+        DType::F32,
+    );
+    c.launch(
+        Box::new(SourceKernel::new(
+            EnvKernel {
+                kernel: Kernel::Probe,
+                wg: 64,
+            },
+            CubeDim::new_1d(64),
+        )),
+        CubeCount::Static((n as u32).div_ceil(64), 1, 1),
+        KernelArguments::new().with_buffers(vec![
+            params.handle.clone().binding(),
+            key_buf.handle.clone().binding(),
+            out.handle.clone().binding(),
+        ]),
+    );
+    let data = Tensor::<1>::from_primitive::<Wgpu>(out).into_data();
+    let words: &[u32] = bytemuck::cast_slice(data.as_bytes());
+    words.chunks(4).map(|w| [w[0], w[1], w[2], w[3]]).collect()
+}
+
 /// A small device buffer holding raw bytes (parameters, step info), as a `u32`-sized tensor.
 fn bytes_tensor(like: &CubeTensor, bytes: &[u8]) -> CubeTensor {
     let c = &like.client;
-    CubeTensor::new_contiguous(c.clone(), like.device.clone(), Shape::new([bytes.len() / 4]), c.create_from_slice(bytes), DType::F32)
+    CubeTensor::new_contiguous(
+        c.clone(),
+        like.device.clone(),
+        Shape::new([bytes.len() / 4]),
+        c.create_from_slice(bytes),
+        DType::F32,
+    )
 }
 
 fn host(t: &Tensor<1>) -> Vec<f32> {
-    t.clone().into_data().as_slice::<f32>().expect("f32 tensor").to_vec()
+    t.clone()
+        .into_data()
+        .as_slice::<f32>()
+        .expect("f32 tensor")
+        .to_vec()
 }

@@ -1,0 +1,263 @@
+//! The WGSL kernels equal the CPU reference, on the software adapter (lavapipe).
+//!
+//! Generator draws are compared bit for bit. The environment is compared decision by decision from
+//! identical states: before each step the CPU reference is given the kernel's state, both take
+//! the same actions, and every output and the next state must agree within the tolerances below,
+//! with the same rows terminating, truncating and resetting at the same steps. (Comparing free
+//! runs would measure chaos, not correctness: the plant's yaw mode e-folds in 1.2 s, so one ULP
+//! becomes metres within a minute.) 256 formations × 200 decisions, with current, delay and
+//! navigation error on, for both approaches and both observation variants.
+
+use shoal::config::{Config, ObservationKind};
+use shoal::device::software_for_tests;
+use shoal::env::{BatchedEnv, RowState, StepOutput, random_actions};
+use shoal::rng::{Key, Stream, draw_u32, normal, uniform_range, uniform01};
+use shoal::wgsl_env::{WgslEnv, probe_draws};
+
+/// Tolerances, from what the differences are made of. WGSL `sin`, `cos`, `atan2`, `log`, `exp`
+/// are not correctly rounded (lavapipe's are within a few ULP) and the shader compiler may fuse
+/// multiply–adds, so one decision from identical states differs by a few ULP of the values
+/// involved: measured on lavapipe, at most 6.1e-5 on states (positions ~500 m, where 1 ULP is
+/// 3.1e-5), 3.8e-6 on observations, 5.5e-6 on rewards, 1.4e-5 on reward terms and 1.5e-5 on
+/// running returns. The tolerances leave ~5× headroom for other drivers and stay far below what
+/// a wrong coefficient produces (1 % on X_u|u| moves u by ~6e-4 in one decision).
+const STATE_ABS_TOL: f32 = 3e-4; // ≈ 10 ULP at 500 m
+const STATE_REL_TOL: f32 = 1e-6;
+const OBS_TOL: f32 = 3e-5;
+const REWARD_TOL: f32 = 1e-4;
+const RETURN_TOL: f32 = 2e-4;
+/// Box–Muller through WGSL `log`/`cos`: a few ULP of a value of order 1.
+const NORMAL_TOL: f32 = 1e-5;
+
+fn close(a: f32, b: f32, abs: f32, rel: f32) -> bool {
+    let d = (a - b).abs();
+    // Angles wrapped to [-π, π) may land on opposite seams.
+    let d = d.min((d - std::f32::consts::TAU).abs());
+    d <= abs + rel * a.abs().max(b.abs())
+}
+
+fn assert_slices(what: &str, step: u32, a: &[f32], b: &[f32], abs: f32, rel: f32) {
+    assert_eq!(a.len(), b.len(), "{what}: length");
+    if std::env::var("SHOAL_PRINT_DIFF").is_ok() {
+        let m = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| {
+                let d = (x - y).abs();
+                d.min((d - std::f32::consts::TAU).abs())
+            })
+            .fold(0.0f32, f32::max);
+        let w = what.split(' ').next().unwrap();
+        eprintln!("DIFF {w} {m:e}");
+    }
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!(
+            close(*x, *y, abs, rel),
+            "{what} at step {step}, index {i}: CPU {x} vs WGSL {y}"
+        );
+    }
+}
+
+fn flat(row: &RowState) -> Vec<f32> {
+    let mut v = Vec::new();
+    row.veh.iter().for_each(|s| v.extend_from_slice(s));
+    row.nav.iter().for_each(|s| v.extend_from_slice(s));
+    row.ring.iter().for_each(|s| v.extend_from_slice(s));
+    v.extend_from_slice(&row.target);
+    v.extend_from_slice(&row.current);
+    row.obstacles.iter().for_each(|s| v.extend_from_slice(s));
+    v.extend_from_slice(&row.ep_return);
+    v.push(row.head as f32);
+    v.push(row.t as f32);
+    v
+}
+
+fn assert_rows(step: u32, cpu: &[RowState], gpu: &[RowState]) {
+    for (i, (c, g)) in cpu.iter().zip(gpu).enumerate() {
+        assert_eq!(
+            (c.head, c.t),
+            (g.head, g.t),
+            "row {i} at step {step}: ring head and episode step"
+        );
+        assert_slices(
+            &format!("row {i} state"),
+            step,
+            &flat(c),
+            &flat(g),
+            STATE_ABS_TOL,
+            STATE_REL_TOL,
+        );
+    }
+}
+
+fn assert_outputs(step: u32, c: &StepOutput, g: &StepOutput) {
+    assert_eq!(c.terminated, g.terminated, "terminated rows at step {step}");
+    assert_eq!(c.truncated, g.truncated, "truncated rows at step {step}");
+    assert_eq!(c.events, g.events, "event bits at step {step}");
+    assert_eq!(
+        c.episode_length, g.episode_length,
+        "episode lengths at step {step}"
+    );
+    assert_slices("obs", step, &c.obs, &g.obs, OBS_TOL, STATE_REL_TOL);
+    assert_slices(
+        "final_obs",
+        step,
+        &c.final_obs,
+        &g.final_obs,
+        OBS_TOL,
+        STATE_REL_TOL,
+    );
+    assert_slices(
+        "reward",
+        step,
+        &c.reward,
+        &g.reward,
+        REWARD_TOL,
+        STATE_REL_TOL,
+    );
+    assert_slices("terms", step, &c.terms, &g.terms, REWARD_TOL, STATE_REL_TOL);
+    assert_slices(
+        "episode_return",
+        step,
+        &c.episode_return,
+        &g.episode_return,
+        RETURN_TOL,
+        STATE_REL_TOL,
+    );
+}
+
+#[test]
+fn generator_draws_are_bit_exact() {
+    let Some(dev) = software_for_tests("generator_draws_are_bit_exact") else {
+        return;
+    };
+    let streams = [
+        Stream::Reset,
+        Stream::Current,
+        Stream::Delay,
+        Stream::NavError,
+        Stream::Exploration,
+    ];
+    let mut keys = Vec::new();
+    for i in 0..4096u32 {
+        let seed = (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        let s = streams[i as usize % streams.len()];
+        keys.push([
+            seed as u32,
+            (seed >> 32) as u32,
+            i % 300,
+            i / 7,
+            s as u32,
+            (i * 2654435761) & 0x7fff_ffff,
+        ]);
+    }
+    let got = probe_draws(&dev.device, &keys);
+    for (k, g) in keys.iter().zip(&got) {
+        let key = Key {
+            seed_lo: k[0],
+            seed_hi: k[1],
+            env: k[2],
+            step: k[3],
+        };
+        let s = streams
+            .iter()
+            .find(|s| **s as u32 == k[4])
+            .copied()
+            .unwrap();
+        assert_eq!(g[0], draw_u32(key, s, k[5]), "draw_u32 for key {k:?}");
+        assert_eq!(
+            g[1],
+            uniform01(key, s, k[5]).to_bits(),
+            "uniform01 for key {k:?}"
+        );
+        let n = f32::from_bits(g[2]);
+        assert!(
+            (n - normal(key, s, k[5])).abs() <= NORMAL_TOL * (1.0 + n.abs()),
+            "normal for key {k:?}"
+        );
+        let u = f32::from_bits(g[3]);
+        // lo + (hi − lo)·u may be fused into one multiply–add: one rounding apart.
+        assert!(
+            (u - uniform_range(key, s, k[5], -3.0, 5.0)).abs() <= 1e-6,
+            "uniform_range for key {k:?}"
+        );
+    }
+}
+
+fn config(approach: u8, observation: ObservationKind) -> Config {
+    let mut cfg = Config::default();
+    cfg.seed = 11;
+    cfg.approach = approach;
+    cfg.observation = observation;
+    cfg.current.enabled = true;
+    cfg.delay.enabled = true;
+    cfg.nav_error.enabled = true;
+    // Short episodes, so the 200 decisions cross many resets.
+    cfg.env.max_steps = 60;
+    cfg
+}
+
+fn equivalent(approach: u8, observation: ObservationKind) {
+    let name = format!("wgsl_equals_cpu_approach_{approach}_{observation:?}");
+    let Some(dev) = software_for_tests(&name) else {
+        return;
+    };
+    let cfg = config(approach, observation);
+    let n = 256;
+    let mut cpu = BatchedEnv::new(&cfg, n, 0).unwrap();
+    let mut gpu = WgslEnv::new(&cfg, n, &dev.device, dev.max_binding).unwrap();
+    // The resets agree: targets, obstacles, disturbance states, observations.
+    assert_rows(0, cpu.rows(), &gpu.read_rows());
+    assert_slices(
+        "initial obs",
+        0,
+        &cpu.output().obs,
+        &gpu.read_output().obs,
+        OBS_TOL,
+        STATE_REL_TOL,
+    );
+    let nveh = cfg.num_vehicles();
+    let mut actions = vec![0.0; n * nveh * 2];
+    let (mut ends, mut terminations) = (0, 0);
+    for k in 1..=200u32 {
+        random_actions(5, k, n, nveh, &mut actions);
+        let start = gpu.read_rows();
+        cpu.rows_mut().clone_from_slice(&start);
+        let c = cpu.step(&actions).clone();
+        gpu.step_host(&actions);
+        let g = gpu.read_output();
+        assert_outputs(k, &c, &g);
+        assert_rows(k, cpu.rows(), &gpu.read_rows());
+        ends += c
+            .terminated
+            .iter()
+            .zip(&c.truncated)
+            .filter(|(a, b)| **a || **b)
+            .count();
+        terminations += c.terminated.iter().filter(|t| **t).count();
+    }
+    assert!(
+        ends > n && terminations > 0,
+        "the run must cross resets of both kinds ({ends} ends, {terminations} terminations)"
+    );
+}
+
+#[test]
+fn wgsl_equals_cpu_approach_1_paper_observation() {
+    equivalent(1, ObservationKind::Paper);
+}
+
+#[test]
+fn wgsl_equals_cpu_approach_1_extended_observation() {
+    equivalent(1, ObservationKind::Extended);
+}
+
+#[test]
+fn wgsl_equals_cpu_approach_2_paper_observation() {
+    equivalent(2, ObservationKind::Paper);
+}
+
+#[test]
+fn wgsl_equals_cpu_approach_2_extended_observation() {
+    equivalent(2, ObservationKind::Extended);
+}
