@@ -13,9 +13,11 @@
 //! - [`wgsl_env`]: the WGSL twin of the environment on a wgpu device, on burn tensors.
 //! - [`device`]: `--device auto|gpu|software|cpu`.
 //! - [`simulate`]: the open-loop single-vehicle simulator behind `trainer simulate`.
+//! - [`bench`]: environment throughput, WGSL against the CPU reference.
 //! - [`rollout`]: a batched rollout with a random policy behind `trainer rollout`.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod config;
 pub mod device;
 pub mod env;

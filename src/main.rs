@@ -71,6 +71,36 @@ enum Command {
         #[arg(long)]
         write_config: Option<PathBuf>,
     },
+    /// Environment throughput: the WGSL kernels and the CPU reference at several batch sizes.
+    Bench {
+        /// Where the WGSL kernels run; the CPU reference (all cores) is always measured too.
+        #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
+        device: DeviceArg,
+        /// Batch sizes, comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [256usize, 1024, 4096, 16384, 65536])]
+        envs: Vec<usize>,
+        /// Seconds timed per measurement (at least 5 steps).
+        #[arg(long, default_value_t = 1.0)]
+        secs: f64,
+        /// Config file (TOML); the embedded default without it.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print exactly one JSON object instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum DeviceArg {
+    /// The hardware GPU, else the software adapter; the CPU reference in any case.
+    Auto,
+    /// Hardware wgpu adapter.
+    Gpu,
+    /// Software wgpu adapter (lavapipe).
+    Software,
+    /// The CPU reference only.
+    Cpu,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -167,7 +197,87 @@ fn run(cli: Cli) -> Result<(), InputError> {
             println!("{stats}");
             Ok(())
         }
+        Command::Bench {
+            device,
+            envs,
+            secs,
+            config,
+            json,
+        } => bench(device, &envs, secs, config.as_deref(), json),
     }
+}
+
+fn bench(
+    device: DeviceArg,
+    envs: &[usize],
+    secs: f64,
+    config: Option<&std::path::Path>,
+    json: bool,
+) -> Result<(), InputError> {
+    use shoal::device::{DeviceChoice, Opened, open};
+    if !(secs.is_finite() && secs > 0.0) {
+        return Err(InputError::new(format!("--secs: must be > 0 (got {secs})")));
+    }
+    if let Some(n) = envs.iter().find(|n| **n == 0 || **n > 16_777_216) {
+        return Err(InputError::new(format!(
+            "--envs: each batch size must be in [1, 16777216] (got {n})"
+        )));
+    }
+    let cfg = Config::resolve(config, &Overrides::default())?;
+    let wgpu = match device {
+        DeviceArg::Cpu => None,
+        DeviceArg::Gpu => Some(open(DeviceChoice::Gpu)?),
+        DeviceArg::Software => Some(open(DeviceChoice::Software)?),
+        DeviceArg::Auto => match open(DeviceChoice::Gpu) {
+            Ok(d) => Some(d),
+            Err(_) => match open(DeviceChoice::Software) {
+                Ok(d) => Some(d),
+                Err(e) => {
+                    eprintln!("bench: no wgpu adapter, measuring the CPU reference only ({e})");
+                    None
+                }
+            },
+        },
+    };
+    let mut rows = Vec::new();
+    for &n in envs {
+        if let Some(Opened::Wgpu(d)) = &wgpu {
+            match shoal::bench::wgsl(&cfg, n, d, secs) {
+                Ok(r) => rows.push(r),
+                // A batch past a device limit is reported, and the other sizes still run.
+                Err(e) => eprintln!("bench: {e}"),
+            }
+        }
+        rows.push(shoal::bench::cpu(&cfg, n, 0, secs)?);
+        if !json {
+            eprintln!("bench: {n} envs done");
+        }
+    }
+    if json {
+        let obj = serde_json::json!({
+            "machine": machine(),
+            "config": "embedded default",
+            "results": rows,
+        });
+        println!("{obj}");
+    } else {
+        println!("machine: {}", machine());
+        print!("{}", shoal::bench::markdown(&rows));
+    }
+    Ok(())
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!("{cpu}, {cores} cores")
 }
 
 fn write_output(

@@ -261,3 +261,30 @@ fn wgsl_equals_cpu_approach_2_paper_observation() {
 fn wgsl_equals_cpu_approach_2_extended_observation() {
     equivalent(2, ObservationKind::Extended);
 }
+
+#[test]
+fn batch_past_the_storage_binding_limit_is_refused_with_what_to_change() {
+    let Some(dev) = software_for_tests("batch_past_the_storage_binding_limit") else { return };
+    let cfg = config(1, ObservationKind::Paper);
+    let stride = shoal::wgsl_env::Layout::new(&shoal::env::EnvParams::new(&cfg).unwrap()).stride;
+    let too_many = (dev.max_binding / (4 * stride as u64)) as usize + 1;
+    let err = WgslEnv::new(&cfg, too_many, &dev.device, dev.max_binding).err().expect("must refuse").to_string();
+    assert!(err.contains("max_storage_buffer_binding_size") && err.contains(&format!("--envs {}", too_many - 1)), "{err}");
+    assert_eq!(err.lines().count(), 1);
+}
+
+#[test]
+fn trainer_bench_prints_one_json_object_with_both_backends() {
+    let Some(_) = software_for_tests("trainer_bench_prints_one_json_object") else { return };
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["bench", "--device", "software", "--envs", "64", "--secs", "0.05", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(text.trim().lines().count(), 1, "{text}");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let backends: Vec<&str> = v["results"].as_array().unwrap().iter().map(|r| r["backend"].as_str().unwrap()).collect();
+    assert_eq!(backends, ["wgsl", "cpu"]);
+    assert!(v["results"][0]["formation_steps_per_s"].as_f64().unwrap() > 0.0);
+}

@@ -1,0 +1,144 @@
+//! Environment throughput, WGSL kernels against the CPU reference in one run so the ratio is fair:
+//! behind `trainer bench` and `cargo bench`.
+//!
+//! Method: per batch size, build the environment, take a few warm-up steps (the first compiles the
+//! kernel), then time whole steps until `min_secs` have passed (at least 5 steps). The WGSL path
+//! cycles through action tensors already on the device and is synchronised (a read-back of one
+//! value) before the clock stops, so the figure is device time, not enqueue time.
+
+use std::time::Instant;
+
+use burn::tensor::{Tensor, TensorData};
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::device::WgpuDevice;
+use crate::env::{BatchedEnv, random_actions};
+use crate::error::InputError;
+use crate::wgsl_env::WgslEnv;
+
+/// One measurement.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    /// `wgsl` or `cpu`.
+    pub backend: String,
+    /// Adapter or CPU description.
+    pub device: String,
+    /// Formations stepped together.
+    pub envs: usize,
+    /// Steps timed.
+    pub steps: u32,
+    /// Formation-steps per second.
+    pub formation_steps_per_s: f64,
+    /// AUV-steps per second (formation-steps × vehicles).
+    pub auv_steps_per_s: f64,
+}
+
+fn row(backend: &str, device: &str, envs: usize, steps: u32, secs: f64, nveh: usize) -> BenchRow {
+    let fs = envs as f64 * steps as f64 / secs;
+    BenchRow {
+        backend: backend.into(),
+        device: device.into(),
+        envs,
+        steps,
+        formation_steps_per_s: fs,
+        auv_steps_per_s: fs * nveh as f64,
+    }
+}
+
+fn action_batches(seed: u64, n: usize, nveh: usize) -> Vec<Vec<f32>> {
+    (0..8)
+        .map(|k| {
+            let mut a = vec![0.0; n * nveh * 2];
+            random_actions(seed, k + 1, n, nveh, &mut a);
+            a
+        })
+        .collect()
+}
+
+/// CPU reference throughput at `n` rows on `threads` threads (0 = all cores).
+pub fn cpu(cfg: &Config, n: usize, threads: usize, min_secs: f64) -> Result<BenchRow, InputError> {
+    let mut env = BatchedEnv::new(cfg, n, threads)?;
+    let nveh = env.params().nveh;
+    let batches = action_batches(cfg.seed, n, nveh);
+    for b in batches.iter().take(2) {
+        env.step(b);
+    }
+    let start = Instant::now();
+    let mut steps = 0u32;
+    while start.elapsed().as_secs_f64() < min_secs || steps < 5 {
+        env.step(&batches[steps as usize % batches.len()]);
+        steps += 1;
+    }
+    let secs = start.elapsed().as_secs_f64();
+    let cores = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |c| c.get())
+    } else {
+        threads
+    };
+    Ok(row(
+        "cpu",
+        &format!("CPU reference, {cores} threads"),
+        n,
+        steps,
+        secs,
+        nveh,
+    ))
+}
+
+/// WGSL throughput at `n` rows on `dev`.
+pub fn wgsl(
+    cfg: &Config,
+    n: usize,
+    dev: &WgpuDevice,
+    min_secs: f64,
+) -> Result<BenchRow, InputError> {
+    let mut env = WgslEnv::new(cfg, n, &dev.device, dev.max_binding)?;
+    let nveh = env.params().nveh;
+    let batches: Vec<Tensor<1>> = action_batches(cfg.seed, n, nveh)
+        .into_iter()
+        .map(|a| {
+            let len = a.len();
+            Tensor::<1>::from_data(TensorData::new(a, [len]), &dev.device)
+        })
+        .collect();
+    for b in batches.iter().take(3) {
+        env.step(b.clone());
+    }
+    env.sync();
+    let start = Instant::now();
+    let mut steps = 0u32;
+    // Enqueue in chunks and synchronise after each, so the clock sees device time.
+    while start.elapsed().as_secs_f64() < min_secs || steps < 5 {
+        for _ in 0..8 {
+            env.step(batches[steps as usize % batches.len()].clone());
+            steps += 1;
+        }
+        env.sync();
+    }
+    let secs = start.elapsed().as_secs_f64();
+    Ok(row("wgsl", &dev.name, n, steps, secs, nveh))
+}
+
+/// A Markdown table of the rows, with the WGSL/CPU ratio per batch size.
+pub fn markdown(rows: &[BenchRow]) -> String {
+    let mut s = String::from(
+        "| envs | backend | device | formation-steps/s | AUV-steps/s | WGSL / CPU |\n|---:|---|---|---:|---:|---:|\n",
+    );
+    for r in rows {
+        let ratio = if r.backend == "wgsl" {
+            rows.iter()
+                .find(|c| c.backend == "cpu" && c.envs == r.envs)
+                .map_or(String::from("—"), |c| {
+                    format!("{:.2}×", r.formation_steps_per_s / c.formation_steps_per_s)
+                })
+        } else {
+            String::from("—")
+        };
+        s += &format!(
+            "| {} | {} | {} | {:.0} | {:.0} | {} |\n",
+            r.envs, r.backend, r.device, r.formation_steps_per_s, r.auv_steps_per_s, ratio
+        );
+    }
+    s
+}
