@@ -1,13 +1,11 @@
 // shoal — test kernel: raw generator draws for a list of keys, to prove `draw_u32` bit-exact
-// against src/rng.rs. Appended to params.wgsl + common.wgsl (common.wgsl refers to `params`).
+// against src/rng.rs. Appended to rng.wgsl.
 
-@group(0) @binding(0) var<storage, read_write> params: Params;
-@group(0) @binding(1) var<storage, read_write> keys: array<u32>;  // 6 words a draw: seed lo, seed hi, env, step, stream, index
-@group(0) @binding(2) var<storage, read_write> draws: array<u32>; // 4 words a draw: u32, bits of uniform01, normal, uniform_range(-3, 5)
+@group(0) @binding(0) var<storage, read_write> keys: array<u32>;  // 6 words a draw: seed lo, seed hi, env, step, stream, index
+@group(0) @binding(1) var<storage, read_write> draws: array<u32>; // 4 words a draw: u32, bits of uniform01, normal, uniform_range(-3, 5)
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    _ = params.nveh; // keep binding 0 statically used (see env.wgsl)
     let i = gid.x;
     if (i * 6u >= arrayLength(&keys)) {
         return;

@@ -8,6 +8,7 @@
 //! - [`rng`]: the counter-based generator shared with the WGSL kernels.
 //! - [`vehicle`]: the REMUS 3-DOF plant, ocean current, RK4.
 //! - [`geometry`]: angle wrapping, formation geometry, circumcircle, sonar slots.
+//! - [`noise`]: Ornstein–Uhlenbeck exploration noise (eq. 24), on the host and on the device.
 //! - [`reward`]: the reward terms of eqs 11–19.
 //! - [`env`]: the batched CPU reference environment.
 //! - [`wgsl_env`]: the WGSL twin of the environment on a wgpu device, on burn tensors.
@@ -23,6 +24,7 @@ pub mod device;
 pub mod env;
 pub mod error;
 pub mod geometry;
+pub mod noise;
 pub mod reward;
 pub mod rng;
 pub mod rollout;

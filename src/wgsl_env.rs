@@ -2,7 +2,7 @@
 //! observations, rewards and flags in burn tensors, and the kernels launched through burn's compute
 //! client so learners on the same device read transitions with no host copy.
 //!
-//! Kernels: `shaders/params.wgsl` + `shaders/common.wgsl` + `shaders/env.wgsl`, joined by
+//! Kernels: `shaders/params.wgsl` + `rng.wgsl` + `common.wgsl` + `env.wgsl`, joined by
 //! [`render`] with one of two entry-point bodies (reset or step). One invocation handles one
 //! formation: all RK4 substeps of a decision run in one dispatch.
 //!
@@ -25,11 +25,15 @@ use crate::vehicle::Coefficients;
 
 /// `shaders/params.wgsl`.
 pub const PARAMS_WGSL: &str = include_str!("../shaders/params.wgsl");
+/// `shaders/rng.wgsl`.
+pub const RNG_WGSL: &str = include_str!("../shaders/rng.wgsl");
 /// `shaders/common.wgsl`.
 pub const COMMON_WGSL: &str = include_str!("../shaders/common.wgsl");
 /// `shaders/env.wgsl`.
 pub const ENV_WGSL: &str = include_str!("../shaders/env.wgsl");
 
+/// `shaders/ou_noise.wgsl`.
+pub const OU_WGSL: &str = include_str!("../shaders/ou_noise.wgsl");
 /// `shaders/probe.wgsl` (test kernel: raw generator draws).
 pub const PROBE_WGSL: &str = include_str!("../shaders/probe.wgsl");
 
@@ -45,6 +49,8 @@ pub enum Kernel {
     Step,
     /// Test kernel: generator draws for a list of keys (`probe_draws`).
     Probe,
+    /// Ornstein–Uhlenbeck exploration noise on actions (`crate::noise::OuDevice`).
+    OuNoise,
 }
 
 /// The complete WGSL text of a kernel (what runs, and what the naga test validates).
@@ -52,16 +58,18 @@ pub fn render(kernel: Kernel, wg: u32) -> String {
     let body = match kernel {
         Kernel::Reset => "reset_row(key);\n    observe(key, false);\n    observe(key, true);",
         Kernel::Step => "step_row(key);",
-        Kernel::Probe => return format!("{PARAMS_WGSL}\n{COMMON_WGSL}\n{PROBE_WGSL}"),
+        Kernel::Probe => return format!("{RNG_WGSL}\n{PROBE_WGSL}"),
+        Kernel::OuNoise => return format!("{RNG_WGSL}\n{OU_WGSL}"),
     };
-    format!("{PARAMS_WGSL}\n{COMMON_WGSL}\n{ENV_WGSL}")
+    format!("{PARAMS_WGSL}\n{RNG_WGSL}\n{COMMON_WGSL}\n{ENV_WGSL}")
         .replace("{{ wg }}", &wg.to_string())
         .replace("{{ kernel }}", body)
 }
 
-struct EnvKernel {
-    kernel: Kernel,
-    wg: u32,
+/// A kernel of ours as burn's compute client launches it.
+pub(crate) struct EnvKernel {
+    pub(crate) kernel: Kernel,
+    pub(crate) wg: u32,
 }
 
 impl KernelSource for EnvKernel {
@@ -354,7 +362,7 @@ pub struct WgslEnv {
     template: RowState,
 }
 
-fn primitive(t: Tensor<1>) -> CubeTensor {
+pub(crate) fn primitive(t: Tensor<1>) -> CubeTensor {
     t.try_into_primitive::<Wgpu>()
         .unwrap_or_else(|_| panic!("tensor is not on a wgpu device"))
 }
@@ -583,7 +591,6 @@ impl WgslEnv {
 pub fn probe_draws(device: &Device, keys: &[[u32; 6]]) -> Vec<[u32; 4]> {
     let like = primitive(Tensor::<1>::zeros([1], device));
     let c = like.client.clone();
-    let params = bytes_tensor(&like, bytemuck::bytes_of(&GpuParams::zeroed()));
     let key_buf = bytes_tensor(&like, bytemuck::cast_slice(keys));
     let n = keys.len();
     let out = CubeTensor::new_contiguous(
@@ -603,7 +610,6 @@ pub fn probe_draws(device: &Device, keys: &[[u32; 6]]) -> Vec<[u32; 4]> {
         )),
         CubeCount::Static((n as u32).div_ceil(64), 1, 1),
         KernelArguments::new().with_buffers(vec![
-            params.handle.clone().binding(),
             key_buf.handle.clone().binding(),
             out.handle.clone().binding(),
         ]),
@@ -614,7 +620,7 @@ pub fn probe_draws(device: &Device, keys: &[[u32; 6]]) -> Vec<[u32; 4]> {
 }
 
 /// A small device buffer holding raw bytes (parameters, step info), as a `u32`-sized tensor.
-fn bytes_tensor(like: &CubeTensor, bytes: &[u8]) -> CubeTensor {
+pub(crate) fn bytes_tensor(like: &CubeTensor, bytes: &[u8]) -> CubeTensor {
     let c = &like.client;
     CubeTensor::new_contiguous(
         c.clone(),
@@ -625,7 +631,7 @@ fn bytes_tensor(like: &CubeTensor, bytes: &[u8]) -> CubeTensor {
     )
 }
 
-fn host(t: &Tensor<1>) -> Vec<f32> {
+pub(crate) fn host(t: &Tensor<1>) -> Vec<f32> {
     t.clone()
         .into_data()
         .as_slice::<f32>()

@@ -264,27 +264,85 @@ fn wgsl_equals_cpu_approach_2_extended_observation() {
 
 #[test]
 fn batch_past_the_storage_binding_limit_is_refused_with_what_to_change() {
-    let Some(dev) = software_for_tests("batch_past_the_storage_binding_limit") else { return };
+    let Some(dev) = software_for_tests("batch_past_the_storage_binding_limit") else {
+        return;
+    };
     let cfg = config(1, ObservationKind::Paper);
     let stride = shoal::wgsl_env::Layout::new(&shoal::env::EnvParams::new(&cfg).unwrap()).stride;
     let too_many = (dev.max_binding / (4 * stride as u64)) as usize + 1;
-    let err = WgslEnv::new(&cfg, too_many, &dev.device, dev.max_binding).err().expect("must refuse").to_string();
-    assert!(err.contains("max_storage_buffer_binding_size") && err.contains(&format!("--envs {}", too_many - 1)), "{err}");
+    let err = WgslEnv::new(&cfg, too_many, &dev.device, dev.max_binding)
+        .err()
+        .expect("must refuse")
+        .to_string();
+    assert!(
+        err.contains("max_storage_buffer_binding_size")
+            && err.contains(&format!("--envs {}", too_many - 1)),
+        "{err}"
+    );
     assert_eq!(err.lines().count(), 1);
 }
 
 #[test]
 fn trainer_bench_prints_one_json_object_with_both_backends() {
-    let Some(_) = software_for_tests("trainer_bench_prints_one_json_object") else { return };
+    let Some(_) = software_for_tests("trainer_bench_prints_one_json_object") else {
+        return;
+    };
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args(["bench", "--device", "software", "--envs", "64", "--secs", "0.05", "--json"])
+        .args([
+            "bench", "--device", "software", "--envs", "64", "--secs", "0.05", "--json",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8(o.stdout).unwrap();
     assert_eq!(text.trim().lines().count(), 1, "{text}");
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let backends: Vec<&str> = v["results"].as_array().unwrap().iter().map(|r| r["backend"].as_str().unwrap()).collect();
+    let backends: Vec<&str> = v["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["backend"].as_str().unwrap())
+        .collect();
     assert_eq!(backends, ["wgsl", "cpu"]);
     assert!(v["results"][0]["formation_steps_per_s"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn ou_noise_on_the_device_equals_the_host_process() {
+    use shoal::noise::{OuDevice, OuNoise};
+    let Some(dev) = software_for_tests("ou_noise_on_the_device_equals_the_host_process") else {
+        return;
+    };
+    let (rows, per_row) = (256, 6);
+    let sigma: Vec<f32> = (0..rows).map(|r| 0.05 + 0.002 * r as f32).collect();
+    let mut cpu = OuNoise::new(9, rows, per_row, 0.15, 0.0, sigma.clone());
+    let mut gpu = OuDevice::new(&dev.device, 9, rows, per_row, 0.15, 0.0, &sigma);
+    let mut policy = vec![0.0; rows * per_row];
+    for k in 1..=100u32 {
+        random_actions(2, k, rows, per_row / 2, &mut policy);
+        // Some rows end their episode at each step.
+        let ended: Vec<bool> = (0..rows).map(|r| (r as u32 + k) % 17 == 0).collect();
+        let done: Vec<f32> = ended
+            .iter()
+            .flat_map(|e| [*e as u8 as f32, 0.0, 0.0, 0.0])
+            .collect();
+        let want = cpu.apply(k, &policy, &ended);
+        let p = burn::tensor::Tensor::<1>::from_data(
+            burn::tensor::TensorData::new(policy.clone(), [policy.len()]),
+            &dev.device,
+        );
+        let d = burn::tensor::Tensor::<1>::from_data(
+            burn::tensor::TensorData::new(done, [rows * 4]),
+            &dev.device,
+        );
+        let got = gpu
+            .apply(k, p, d)
+            .into_data()
+            .as_slice::<f32>()
+            .unwrap()
+            .to_vec();
+        // Normals differ by a few ULP (NORMAL_TOL), accumulated through ≤ 100 AR(1) steps.
+        assert_slices("ou actions", k, &want, &got, 1e-4, 0.0);
+        assert_slices("ou state", k, &cpu.state, &gpu.read_state(), 1e-4, 0.0);
+    }
 }

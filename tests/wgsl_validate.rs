@@ -12,7 +12,7 @@ fn module(kernel: Kernel) -> naga::Module {
 
 #[test]
 fn every_kernel_parses_and_validates() {
-    for kernel in [Kernel::Reset, Kernel::Step, Kernel::Probe] {
+    for kernel in [Kernel::Reset, Kernel::Step, Kernel::Probe, Kernel::OuNoise] {
         let m = module(kernel);
         naga::valid::Validator::new(
             naga::valid::ValidationFlags::all(),
