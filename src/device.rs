@@ -152,12 +152,17 @@ fn hardware() -> Result<WgpuDevice, String> {
     Err(last)
 }
 
-/// For GPU tests: the software adapter, or `None` after a loud skip message — unless
-/// `SHOAL_REQUIRE_GPU_TESTS=1`, where a missing adapter fails the test.
+/// For GPU tests: the adapter to test on — the software one, or the hardware GPU when
+/// `SHOAL_TEST_DEVICE=gpu` (the lent-GPU check, `scripts/device_check.sh`). Without one the test
+/// prints a loud skip and returns `None`, unless `SHOAL_REQUIRE_GPU_TESTS=1`, where it fails.
 pub fn software_for_tests(test: &str) -> Option<WgpuDevice> {
-    match open(DeviceChoice::Software) {
+    let choice = match std::env::var("SHOAL_TEST_DEVICE").as_deref() {
+        Ok("gpu") => DeviceChoice::Gpu,
+        _ => DeviceChoice::Software,
+    };
+    match open(choice) {
         Ok(Opened::Wgpu(d)) => Some(d),
-        Ok(Opened::Cpu) => unreachable!(),
+        Ok(Opened::Cpu) => unreachable!("only auto falls back to the CPU"),
         Err(e) => {
             if std::env::var("SHOAL_REQUIRE_GPU_TESTS").is_ok_and(|v| v == "1") {
                 panic!("{test}: SHOAL_REQUIRE_GPU_TESTS=1 but {e}");
