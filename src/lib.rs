@@ -9,10 +9,12 @@
 //! - [`vehicle`]: the REMUS 3-DOF plant, ocean current, RK4.
 //! - [`geometry`]: angle wrapping, formation geometry, circumcircle, sonar slots.
 //! - [`noise`]: Ornstein–Uhlenbeck exploration noise (eq. 24), on the host and on the device.
+//! - [`replay`]: the replay ring on the learner's device.
 //! - [`reward`]: the reward terms of eqs 11–19.
 //! - [`env`]: the batched CPU reference environment.
 //! - [`wgsl_env`]: the WGSL twin of the environment on a wgpu device, on burn tensors.
 //! - [`device`]: `--device auto|gpu|software|cpu`.
+//! - [`td3`]: the TD3 learner (one per vehicle role).
 //! - [`simulate`]: the open-loop single-vehicle simulator behind `trainer simulate`.
 //! - [`bench`]: environment throughput, WGSL against the CPU reference.
 //! - [`rollout`]: a batched rollout with a random policy behind `trainer rollout`.
@@ -25,9 +27,11 @@ pub mod env;
 pub mod error;
 pub mod geometry;
 pub mod noise;
+pub mod replay;
 pub mod reward;
 pub mod rng;
 pub mod rollout;
 pub mod simulate;
+pub mod td3;
 pub mod vehicle;
 pub mod wgsl_env;
