@@ -70,6 +70,8 @@ pub struct Config {
     pub delay: DelayConfig,
     /// Navigation error (§5.5).
     pub nav_error: NavErrorConfig,
+    /// Training (`trainer train`).
+    pub train: TrainConfig,
 }
 
 impl Default for Config {
@@ -87,6 +89,61 @@ impl Default for Config {
             current: CurrentConfig::default(),
             delay: DelayConfig::default(),
             nav_error: NavErrorConfig::default(),
+            train: TrainConfig::default(),
+        }
+    }
+}
+
+/// Training loop settings; the defaults are the paper's Table 3 (`configs/parallel.toml` is the
+/// massively parallel preset).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Batched environment steps to train for (default: 20000)
+    pub steps: u64,
+    /// Wall-clock limit in minutes, 0 = none (default: 0.0)
+    pub minutes: f64,
+    /// Transitions per agent collected with uniformly random actions before learning (default: 10000)
+    pub learning_starts: u64,
+    /// Updates of every agent per batched environment step (default: 1)
+    pub updates_per_step: u32,
+    /// Replay capacity per agent, transitions (default: 1000000)
+    pub replay_size: u64,
+    /// OU mean reversion α_OU (default: 0.15)
+    pub ou_alpha: f32,
+    /// OU mean μ_OU (default: 0.0)
+    pub ou_mu: f32,
+    /// OU scale σ_OU of the first environment row ("exploration variance 0.1") (default: 0.1)
+    pub ou_sigma: f32,
+    /// OU scale of the last row; rows in between are spaced evenly (per-environment noise scales);
+    /// equal to `ou_sigma` for one scale (default: 0.1)
+    pub ou_sigma_max: f32,
+    /// Steps between metric rows and progress lines (default: 100)
+    pub log_every: u64,
+    /// Steps between checkpoints (default: 5000)
+    pub checkpoint_every: u64,
+    /// Episodes of the deterministic policy evaluated at the end (default: 256)
+    pub eval_episodes: u32,
+    /// The learner's hyper-parameters.
+    pub td3: crate::td3::Td3Config,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            steps: 20_000,
+            minutes: 0.0,
+            learning_starts: 10_000,
+            updates_per_step: 1,
+            replay_size: 1_000_000,
+            ou_alpha: 0.15,
+            ou_mu: 0.0,
+            ou_sigma: 0.1,
+            ou_sigma_max: 0.1,
+            log_every: 100,
+            checkpoint_every: 5000,
+            eval_episodes: 256,
+            td3: crate::td3::Td3Config::default(),
         }
     }
 }
@@ -541,6 +598,55 @@ impl Config {
         range("nav_error.sigma_xy", n.sigma_xy as f64, 0.0, 100.0)?;
         range("nav_error.sigma_psi_deg", n.sigma_psi_deg as f64, 0.0, 90.0)?;
         range("nav_error.time_constant", n.time_constant as f64, 1e-3, 1e6)?;
+        let t = &self.train;
+        range("train.steps", t.steps as f64, 1.0, 1e12)?;
+        range("train.minutes", t.minutes, 0.0, 1e6)?;
+        range("train.learning_starts", t.learning_starts as f64, 0.0, 1e12)?;
+        range(
+            "train.updates_per_step",
+            t.updates_per_step as f64,
+            0.0,
+            1000.0,
+        )?;
+        range(
+            "train.replay_size",
+            t.replay_size as f64,
+            self.envs as f64,
+            1e9,
+        )?;
+        range("train.ou_alpha", t.ou_alpha as f64, 0.0, 1.0)?;
+        range("train.ou_mu", t.ou_mu as f64, -1.0, 1.0)?;
+        range("train.ou_sigma", t.ou_sigma as f64, 0.0, 10.0)?;
+        range(
+            "train.ou_sigma_max",
+            t.ou_sigma_max as f64,
+            t.ou_sigma as f64,
+            10.0,
+        )?;
+        range("train.log_every", t.log_every as f64, 1.0, 1e12)?;
+        range(
+            "train.checkpoint_every",
+            t.checkpoint_every as f64,
+            1.0,
+            1e12,
+        )?;
+        range("train.eval_episodes", t.eval_episodes as f64, 0.0, 1e7)?;
+        let l = &t.td3;
+        range("train.td3.hidden[0]", l.hidden[0] as f64, 1.0, 65536.0)?;
+        range("train.td3.hidden[1]", l.hidden[1] as f64, 1.0, 65536.0)?;
+        range("train.td3.actor_lr", l.actor_lr, 1e-8, 1.0)?;
+        range("train.td3.critic_lr", l.critic_lr, 1e-8, 1.0)?;
+        range("train.td3.gamma", l.gamma as f64, 0.0, 1.0)?;
+        range("train.td3.tau", l.tau as f64, 0.0, 1.0)?;
+        range("train.td3.policy_delay", l.policy_delay as f64, 1.0, 1000.0)?;
+        range("train.td3.target_noise", l.target_noise as f64, 0.0, 10.0)?;
+        range("train.td3.noise_clip", l.noise_clip as f64, 0.0, 10.0)?;
+        range(
+            "train.td3.batch_size",
+            l.batch_size as f64,
+            1.0,
+            1_048_576.0,
+        )?;
         Ok(())
     }
 

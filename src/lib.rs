@@ -15,6 +15,9 @@
 //! - [`wgsl_env`]: the WGSL twin of the environment on a wgpu device, on burn tensors.
 //! - [`device`]: `--device auto|gpu|software|cpu`.
 //! - [`td3`]: the TD3 learner (one per vehicle role).
+//! - [`train`]: the training loop behind `trainer train`.
+//! - [`eval`]: deterministic evaluation of trained agents.
+//! - [`tensorboard`]: scalar event files TensorBoard opens.
 //! - [`simulate`]: the open-loop single-vehicle simulator behind `trainer simulate`.
 //! - [`bench`]: environment throughput, WGSL against the CPU reference.
 //! - [`rollout`]: a batched rollout with a random policy behind `trainer rollout`.
@@ -25,6 +28,7 @@ pub mod config;
 pub mod device;
 pub mod env;
 pub mod error;
+pub mod eval;
 pub mod geometry;
 pub mod noise;
 pub mod replay;
@@ -33,5 +37,7 @@ pub mod rng;
 pub mod rollout;
 pub mod simulate;
 pub mod td3;
+pub mod tensorboard;
+pub mod train;
 pub mod vehicle;
 pub mod wgsl_env;

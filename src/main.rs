@@ -17,15 +17,56 @@ use shoal::vehicle::Preset;
 #[command(
     name = "trainer",
     version,
-    about = "Batched formation simulator and TD3 trainer for REMUS AUVs"
+    about = "Batched formation simulator and TD3 trainer for REMUS AUVs",
+    args_conflicts_with_subcommands = true
 )]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// Without a subcommand, `trainer` trains (`trainer --envs 4096 --approach 1`).
+    #[command(flatten)]
+    train: TrainArgs,
+}
+
+/// Flags of `trainer train`.
+#[derive(clap::Args, Clone, Default)]
+struct TrainArgs {
+    /// Formations stepped together.
+    #[arg(long)]
+    envs: Option<u32>,
+    /// Obstacle-avoidance approach, 1 or 2.
+    #[arg(long)]
+    approach: Option<u8>,
+    /// Config file (TOML); the embedded default without it (or the run's own with --resume).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Batched environment steps to train for.
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Wall-clock limit in minutes.
+    #[arg(long)]
+    minutes: Option<f64>,
+    /// Run seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Where to run: auto, gpu, software or cpu.
+    #[arg(long, default_value = "auto")]
+    device: String,
+    /// Folder for run directories.
+    #[arg(long, default_value = "runs")]
+    out: PathBuf,
+    /// Continue the run in this directory from its latest checkpoint.
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Observation variant.
+    #[arg(long, value_enum)]
+    observation: Option<ObservationArg>,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Trains the three TD3 agents (leader, left and right followers).
+    Train(TrainArgs),
     /// One vehicle, open loop, from rest at the origin: CSV inputs in, CSV trajectory out.
     Simulate {
         /// Input schedule: rows `t_end,x_prop,rudder_deg` (header optional).
@@ -127,17 +168,9 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> Result<(), InputError> {
-    let command = cli.command.unwrap_or(Command::Rollout {
-        config: None,
-        envs: None,
-        steps: 400,
-        seed: None,
-        approach: None,
-        observation: None,
-        threads: 0,
-        write_config: None,
-    });
+    let command = cli.command.unwrap_or(Command::Train(cli.train));
     match command {
+        Command::Train(a) => train(a),
         Command::Simulate {
             actions,
             preset,
@@ -205,6 +238,65 @@ fn run(cli: Cli) -> Result<(), InputError> {
             json,
         } => bench(device, &envs, secs, config.as_deref(), json),
     }
+}
+
+fn train(a: TrainArgs) -> Result<(), InputError> {
+    let device: shoal::device::DeviceChoice = a.device.parse()?;
+    // A resumed run keeps its own configuration unless another is given.
+    let file = a
+        .config
+        .clone()
+        .or_else(|| a.resume.as_ref().map(|d| d.join("config.toml")));
+    let overrides = Overrides {
+        seed: a.seed,
+        approach: a.approach,
+        envs: a.envs,
+        observation: a.observation.map(|o| match o {
+            ObservationArg::Paper => ObservationKind::Paper,
+            ObservationArg::Extended => ObservationKind::Extended,
+        }),
+    };
+    let mut cfg = Config::resolve(file.as_deref(), &overrides)?;
+    if let Some(s) = a.steps {
+        cfg.train.steps = s;
+    }
+    if let Some(m) = a.minutes {
+        cfg.train.minutes = m;
+        if a.steps.is_none() {
+            cfg.train.steps = 1_000_000_000;
+        }
+    }
+    cfg.validate()
+        .map_err(|(k, m)| InputError::new(format!("flags: key `{k}`: {m}")))?;
+    if let Some(dir) = &a.resume {
+        if !dir.join("checkpoints").join("latest").exists() {
+            return Err(InputError::new(format!(
+                "--resume {}: no checkpoint there (expected checkpoints/latest)",
+                dir.display()
+            )));
+        }
+    }
+    let opts = shoal::train::RunOptions {
+        device,
+        out_root: a.out,
+        resume: a.resume,
+        quiet: false,
+    };
+    let summary = shoal::train::run(&cfg, &opts)?;
+    println!(
+        "trained {} steps in {:.1} s on {}{}",
+        summary.steps,
+        summary.wall_s,
+        summary.device,
+        if summary.interrupted {
+            " (interrupted, checkpoint written)"
+        } else {
+            ""
+        }
+    );
+    println!("{}", summary.eval);
+    println!("run directory: {}", summary.run_dir.display());
+    Ok(())
 }
 
 fn bench(

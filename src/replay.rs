@@ -48,7 +48,11 @@ impl Replay {
     /// Appends the rows of one step (all `N × ·`), overwriting the oldest when full.
     pub fn push(&mut self, b: &Batch) {
         let n = b.obs.dims()[0];
-        assert!(n <= self.capacity, "a step of {n} rows does not fit a replay of {}", self.capacity);
+        assert!(
+            n <= self.capacity,
+            "a step of {n} rows does not fit a replay of {}",
+            self.capacity
+        );
         let first = n.min(self.capacity - self.pos);
         self.write(self.pos, 0..first, b);
         if first < n {
@@ -74,7 +78,11 @@ impl Replay {
     /// A uniform mini-batch of `size` rows (with replacement).
     pub fn sample(&self, size: usize) -> Batch {
         assert!(self.len > 0, "sampling an empty replay");
-        let idx = Tensor::<1, Int>::random([size], Distribution::Uniform(0.0, self.len as f64), &self.device);
+        let idx = Tensor::<1, Int>::random(
+            [size],
+            Distribution::Uniform(0.0, self.len as f64),
+            &self.device,
+        );
         Batch {
             obs: self.obs.clone().select(0, idx.clone()),
             act: self.act.clone().select(0, idx.clone()),

@@ -76,7 +76,8 @@ impl Mlp {
 
     /// Forward pass without an output activation.
     pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
-        self.l3.forward(relu(self.l2.forward(relu(self.l1.forward(x)))))
+        self.l3
+            .forward(relu(self.l2.forward(relu(self.l1.forward(x)))))
     }
 }
 
@@ -169,15 +170,24 @@ impl Td3 {
         let n = b.obs.dims()[0];
         let act_dim = b.act.dims()[1];
         // ── TD target (no gradients) ──
-        let eps = Tensor::<2>::random([n, act_dim], Distribution::Normal(0.0, cfg.target_noise as f64), &self.device)
-            .clamp(-cfg.noise_clip, cfg.noise_clip);
-        let next_act = (self.actor_target.forward(b.next_obs.clone()).tanh() + eps).clamp(-1.0, 1.0);
+        let eps = Tensor::<2>::random(
+            [n, act_dim],
+            Distribution::Normal(0.0, cfg.target_noise as f64),
+            &self.device,
+        )
+        .clamp(-cfg.noise_clip, cfg.noise_clip);
+        let next_act =
+            (self.actor_target.forward(b.next_obs.clone()).tanh() + eps).clamp(-1.0, 1.0);
         let (t1, t2) = self.critic_target.forward(b.next_obs.clone(), next_act);
         let not_done = b.terminated.clone().neg().add_scalar(1.0);
         let y = b.reward.clone() + not_done * t1.min_pair(t2).mul_scalar(cfg.gamma);
 
         // ── critic ──
-        let (obs, act, y) = (b.obs.clone().autodiff(), b.act.clone().autodiff(), y.autodiff());
+        let (obs, act, y) = (
+            b.obs.clone().autodiff(),
+            b.act.clone().autodiff(),
+            y.autodiff(),
+        );
         let (q1, q2) = self.critic.forward(obs.clone(), act);
         let l1 = (q1.clone() - y.clone()).powi_scalar(2).mean();
         let l2 = (q2 - y).powi_scalar(2).mean();
@@ -185,7 +195,9 @@ impl Td3 {
         let stats_q = q1.inner().mean().into_scalar::<f32>();
         let critic_loss = loss.clone().inner().into_scalar::<f32>();
         let grads = GradientsParams::from_grads(loss.backward(), &self.critic);
-        self.critic = self.critic_opt.step(cfg.critic_lr, self.critic.clone(), grads);
+        self.critic = self
+            .critic_opt
+            .step(cfg.critic_lr, self.critic.clone(), grads);
         self.updates += 1;
 
         // ── delayed actor and targets ──
@@ -202,12 +214,87 @@ impl Td3 {
             self.actor_target = soft_update(self.actor_target.clone(), &self.actor, tau);
             self.critic_target = soft_update(self.critic_target.clone(), &self.critic, tau);
         }
-        UpdateStats { critic_loss, actor_loss, q_mean: stats_q }
+        UpdateStats {
+            critic_loss,
+            actor_loss,
+            q_mean: stats_q,
+        }
     }
 
     /// The online actor (for saving and evaluation).
     pub fn actor(&self) -> &Mlp {
         &self.actor
+    }
+
+    /// Writes networks, targets and optimiser states into `dir` (burnpack files).
+    pub fn save(&self, dir: &std::path::Path) -> Result<(), String> {
+        std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+        let e = |e: burn::store::RecordError| e.to_string();
+        self.actor
+            .clone()
+            .save_file(dir.join("actor.bpk"))
+            .map_err(e)?;
+        self.critic
+            .clone()
+            .save_file(dir.join("critic.bpk"))
+            .map_err(e)?;
+        self.actor_target
+            .clone()
+            .save_file(dir.join("actor_target.bpk"))
+            .map_err(e)?;
+        self.critic_target
+            .clone()
+            .save_file(dir.join("critic_target.bpk"))
+            .map_err(e)?;
+        self.actor_opt
+            .to_record()
+            .save(dir.join("actor_opt.bpk"))
+            .map_err(e)?;
+        self.critic_opt
+            .to_record()
+            .save(dir.join("critic_opt.bpk"))
+            .map_err(e)?;
+        std::fs::write(dir.join("updates"), self.updates.to_string()).map_err(|e| e.to_string())
+    }
+
+    /// Loads what [`Td3::save`] wrote (the learner must have been built with the same shapes).
+    pub fn load(&mut self, dir: &std::path::Path) -> Result<(), String> {
+        let e = |what: &str, err: burn::store::RecordError| {
+            format!("{}: {err}", dir.join(what).display())
+        };
+        self.actor = self
+            .actor
+            .clone()
+            .try_load_file(dir.join("actor.bpk"))
+            .map_err(|x| e("actor.bpk", x))?;
+        self.critic = self
+            .critic
+            .clone()
+            .try_load_file(dir.join("critic.bpk"))
+            .map_err(|x| e("critic.bpk", x))?;
+        self.actor_target = self
+            .actor_target
+            .clone()
+            .try_load_file(dir.join("actor_target.bpk"))
+            .map_err(|x| e("actor_target.bpk", x))?;
+        self.critic_target = self
+            .critic_target
+            .clone()
+            .try_load_file(dir.join("critic_target.bpk"))
+            .map_err(|x| e("critic_target.bpk", x))?;
+        let rec = burn::optim::OptimizerRecord::load(dir.join("actor_opt.bpk"))
+            .map_err(|x| e("actor_opt.bpk", x))?;
+        self.actor_opt = self.actor_opt.clone().load_record(rec);
+        let rec = burn::optim::OptimizerRecord::load(dir.join("critic_opt.bpk"))
+            .map_err(|x| e("critic_opt.bpk", x))?;
+        self.critic_opt = self.critic_opt.clone().load_record(rec);
+        let u = std::fs::read_to_string(dir.join("updates"))
+            .map_err(|x| format!("{}: {x}", dir.join("updates").display()))?;
+        self.updates = u
+            .trim()
+            .parse()
+            .map_err(|_| format!("{}: not a number", dir.join("updates").display()))?;
+        Ok(())
     }
 
     /// Whether every parameter of the actor and critics is finite.
@@ -245,7 +332,10 @@ struct Polyak {
 
 impl ModuleMapper for Polyak {
     fn map_float<const D: usize>(&mut self, p: Param<Tensor<D>>) -> Param<Tensor<D>> {
-        let src = self.online.remove(&p.id).expect("target was cloned from online");
+        let src = self
+            .online
+            .remove(&p.id)
+            .expect("target was cloned from online");
         let tau = self.tau;
         p.map(|t| {
             let shape = t.shape();

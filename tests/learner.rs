@@ -11,12 +11,20 @@ use shoal::td3::{Batch, Td3, Td3Config};
 fn bandit_batch(n: usize, policy: Option<&Td3>, noise: f32, device: &Device) -> (Batch, f32) {
     let s = Tensor::<2>::random([n, 2], Distribution::Uniform(-1.0, 1.0), device);
     let a = match policy {
-        Some(p) => (p.act(s.clone()) + Tensor::<2>::random([n, 2], Distribution::Normal(0.0, noise as f64), device)).clamp(-1.0, 1.0),
+        Some(p) => (p.act(s.clone())
+            + Tensor::<2>::random([n, 2], Distribution::Normal(0.0, noise as f64), device))
+        .clamp(-1.0, 1.0),
         None => Tensor::<2>::random([n, 2], Distribution::Uniform(-1.0, 1.0), device),
     };
     let r = (a.clone() - s.clone()).powi_scalar(2).sum_dim(1).neg();
     let mean = r.clone().mean().into_scalar::<f32>();
-    let b = Batch { obs: s.clone(), act: a, reward: r, next_obs: s, terminated: Tensor::<2>::ones([n, 1], device) };
+    let b = Batch {
+        obs: s.clone(),
+        act: a,
+        reward: r,
+        next_obs: s,
+        terminated: Tensor::<2>::ones([n, 1], device),
+    };
     (b, mean)
 }
 
@@ -24,7 +32,12 @@ fn bandit_batch(n: usize, policy: Option<&Td3>, noise: f32, device: &Device) -> 
 fn td3_learns_a_contextual_bandit_to_near_its_optimum() {
     let device = Device::flex();
     device.seed(7);
-    let cfg = Td3Config { hidden: [64, 64], critic_lr: 1e-3, batch_size: 128, ..Td3Config::default() };
+    let cfg = Td3Config {
+        hidden: [64, 64],
+        critic_lr: 1e-3,
+        batch_size: 128,
+        ..Td3Config::default()
+    };
     let mut agent = Td3::new(2, 2, cfg.clone(), &device);
     let mut replay = Replay::new(20_000, 2, 2, &device);
     let (b, random_return) = bandit_batch(4096, None, 0.0, &device);
@@ -37,8 +50,14 @@ fn td3_learns_a_contextual_bandit_to_near_its_optimum() {
         assert!(stats.critic_loss.is_finite());
     }
     let (_, trained) = bandit_batch(4096, Some(&agent), 0.0, &device);
-    assert!((random_return + 4.0 / 3.0).abs() < 0.1, "random policy: {random_return}");
-    assert!(trained > -0.1, "trained return {trained} (untrained {untrained}, optimum 0)");
+    assert!(
+        (random_return + 4.0 / 3.0).abs() < 0.1,
+        "random policy: {random_return}"
+    );
+    assert!(
+        trained > -0.1,
+        "trained return {trained} (untrained {untrained}, optimum 0)"
+    );
     assert!(agent.is_finite());
 }
 
@@ -49,7 +68,13 @@ fn replay_wraps_around_and_samples_stored_rows() {
     for k in 0..3 {
         let v: Vec<f32> = (0..3).map(|i| (3 * k + i) as f32).collect();
         let t = Tensor::<2>::from_data(TensorData::new(v, [3, 1]), &device);
-        r.push(&Batch { obs: t.clone(), act: t.clone(), reward: t.clone(), next_obs: t.clone(), terminated: t });
+        r.push(&Batch {
+            obs: t.clone(),
+            act: t.clone(),
+            reward: t.clone(),
+            next_obs: t.clone(),
+            terminated: t,
+        });
     }
     assert_eq!(r.len(), 5);
     // Rows 0..8 went into a ring of 5 in order, so it holds the last five: 4, 5, 6, 7, 8.

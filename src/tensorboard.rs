@@ -1,0 +1,177 @@
+//! A minimal TensorBoard event-file writer: scalar summaries only, written as TFRecords of
+//! `tensorflow.Event` protobufs (hand-encoded; the two messages need five fields), so
+//! `tensorboard --logdir runs/` opens a run with no extra dependency.
+//!
+//! Record framing: `u64 length (LE) · masked CRC-32C of the length · data · masked CRC-32C of data`,
+//! with `mask(c) = ((c >> 15) | (c << 17)) + 0xa282ead8`.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// CRC-32C (Castagnoli), bitwise-reflected table.
+fn crc32c(data: &[u8]) -> u32 {
+    static TABLE: std::sync::OnceLock<[u32; 256]> = std::sync::OnceLock::new();
+    let t = TABLE.get_or_init(|| {
+        let mut t = [0u32; 256];
+        for (i, e) in t.iter_mut().enumerate() {
+            let mut c = i as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0x82f6_3b78 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+            *e = c;
+        }
+        t
+    });
+    let mut c = !0u32;
+    for &b in data {
+        c = t[((c ^ b as u32) & 0xff) as usize] ^ (c >> 8);
+    }
+    !c
+}
+
+fn masked_crc(data: &[u8]) -> u32 {
+    let c = crc32c(data);
+    (c.rotate_right(15)).wrapping_add(0xa282_ead8)
+}
+
+fn varint(mut v: u64, out: &mut Vec<u8>) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+fn field_bytes(field: u32, bytes: &[u8], out: &mut Vec<u8>) {
+    varint(((field << 3) | 2) as u64, out);
+    varint(bytes.len() as u64, out);
+    out.extend_from_slice(bytes);
+}
+
+/// `Event { wall_time = 1 (double), step = 2 (int64), file_version = 3 | summary = 5 }`.
+fn event(wall_time: f64, step: i64, body: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
+    let mut e = Vec::new();
+    e.push((1 << 3) | 1);
+    e.extend_from_slice(&wall_time.to_le_bytes());
+    e.push(2 << 3);
+    varint(step as u64, &mut e);
+    body(&mut e);
+    e
+}
+
+/// Appends scalar summaries to one `events.out.tfevents.*` file.
+pub struct EventWriter {
+    out: BufWriter<File>,
+}
+
+impl EventWriter {
+    /// Creates the event file in `dir` and writes the file-version header.
+    pub fn create(dir: &Path) -> std::io::Result<Self> {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        let name = format!("events.out.tfevents.{}.shoal", now.as_secs());
+        let mut w = EventWriter {
+            out: BufWriter::new(File::create(dir.join(name))?),
+        };
+        let header = event(now.as_secs_f64(), 0, |e| {
+            field_bytes(3, b"brain.Event:2", e)
+        });
+        w.record(&header)?;
+        Ok(w)
+    }
+
+    fn record(&mut self, data: &[u8]) -> std::io::Result<()> {
+        let len = (data.len() as u64).to_le_bytes();
+        self.out.write_all(&len)?;
+        self.out.write_all(&masked_crc(&len).to_le_bytes())?;
+        self.out.write_all(data)?;
+        self.out.write_all(&masked_crc(data).to_le_bytes())
+    }
+
+    /// Writes `tag = value` at `step`: `Summary { value = 1: Value { tag = 1, simple_value = 2 } }`.
+    pub fn scalar(&mut self, tag: &str, step: u64, value: f32) -> std::io::Result<()> {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        let mut v = Vec::new();
+        field_bytes(1, tag.as_bytes(), &mut v);
+        v.push((2 << 3) | 5);
+        v.extend_from_slice(&value.to_le_bytes());
+        let mut summary = Vec::new();
+        field_bytes(1, &v, &mut summary);
+        let e = event(now.as_secs_f64(), step as i64, |e| {
+            field_bytes(5, &summary, e)
+        });
+        self.record(&e)
+    }
+
+    /// Flushes buffered records to disk.
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The framing must be what TensorBoard's reader checks: CRC-32C known answers and a record
+    //! that parses back.
+    use super::*;
+
+    #[test]
+    fn crc32c_known_answers() {
+        // RFC 3720 test vectors.
+        assert_eq!(crc32c(b""), 0);
+        assert_eq!(crc32c(&[0u8; 32]), 0x8a91_36aa);
+        assert_eq!(crc32c(&[0xffu8; 32]), 0x62a8_ab43);
+        assert_eq!(crc32c(b"123456789"), 0xe306_9283);
+    }
+
+    #[test]
+    fn records_frame_and_checksum_their_payload() {
+        let dir = std::env::temp_dir().join(format!("shoal-tb-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        {
+            let mut w = EventWriter::create(&dir).unwrap();
+            w.scalar("charts/episodic_return/leader", 7, -1.5).unwrap();
+            w.flush().unwrap();
+        }
+        let file = std::fs::read_dir(&dir)
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap()
+            .path();
+        let bytes = std::fs::read(&file).unwrap();
+        let mut at = 0;
+        let mut records = 0;
+        while at < bytes.len() {
+            let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+            assert_eq!(
+                u32::from_le_bytes(bytes[at + 8..at + 12].try_into().unwrap()),
+                masked_crc(&bytes[at..at + 8])
+            );
+            let data = &bytes[at + 12..at + 12 + len];
+            assert_eq!(
+                u32::from_le_bytes(bytes[at + 12 + len..at + 16 + len].try_into().unwrap()),
+                masked_crc(data)
+            );
+            at += 16 + len;
+            records += 1;
+            if records == 2 {
+                assert!(
+                    data.windows(29)
+                        .any(|w| w == b"charts/episodic_return/leader")
+                );
+                assert!(data.windows(4).any(|w| w == (-1.5f32).to_le_bytes()));
+            }
+        }
+        assert_eq!(records, 2);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

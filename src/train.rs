@@ -1,0 +1,690 @@
+//! `trainer train`: three TD3 agents — leader, left followers, right followers — trained on the
+//! batched transitions of the environment (the CPU reference with burn's `flex` backend on the CPU
+//! path; the WGSL environment and wgpu learners on one device on the GPU path).
+//!
+//! [`run`] reads top to bottom like CleanRL's `td3_continuous_action.py`: act → step → store →
+//! train → log → checkpoint. Every follower of a side shares that side's agent (so a five-vehicle
+//! tree trains with the same three agents).
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use burn::tensor::{Device, Distribution, Tensor, TensorData};
+
+use crate::config::{Config, Side};
+use crate::device::{DeviceChoice, Opened, open};
+use crate::env::{BatchedEnv, EnvParams, event};
+use crate::error::InputError;
+use crate::eval::{EvalMetrics, evaluate};
+use crate::noise::{OuDevice, OuNoise};
+use crate::replay::Replay;
+use crate::reward::{NUM_TERMS, TERMS};
+use crate::td3::{Batch, Td3, UpdateStats};
+use crate::tensorboard::EventWriter;
+use crate::wgsl_env::WgslEnv;
+
+/// The three learner roles, in agent order.
+pub const ROLES: [&str; 3] = ["leader", "left", "right"];
+
+/// The role (agent index) of vehicle `v`.
+pub fn role_of(cfg: &Config, v: usize) -> usize {
+    match v {
+        0 => 0,
+        _ => match cfg.formation.followers[v - 1].side {
+            Side::Left => 1,
+            Side::Right => 2,
+        },
+    }
+}
+
+/// How a run is started.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Where the learners and the environment run.
+    pub device: DeviceChoice,
+    /// Folder under which the run directory is created (`runs/`).
+    pub out_root: PathBuf,
+    /// Continue this run directory instead of starting a new one.
+    pub resume: Option<PathBuf>,
+    /// Print nothing but errors.
+    pub quiet: bool,
+}
+
+/// What a finished run reports.
+#[derive(Clone, Debug)]
+pub struct TrainSummary {
+    /// The run directory.
+    pub run_dir: PathBuf,
+    /// Batched steps done (including those of earlier runs when resumed).
+    pub steps: u64,
+    /// Wall time of this invocation, s.
+    pub wall_s: f64,
+    /// Where it ran.
+    pub device: String,
+    /// Whether Ctrl-C ended it early.
+    pub interrupted: bool,
+    /// Deterministic evaluation at the end.
+    pub eval: EvalMetrics,
+}
+
+/// The environment the loop steps, on the learner's device.
+enum TrainEnv {
+    Cpu(BatchedEnv),
+    Wgsl(WgslEnv),
+}
+
+/// One step's transitions as learner tensors, plus the host-side facts logging needs.
+struct Step {
+    obs: Tensor<2>,
+    final_obs: Tensor<2>,
+    reward: Tensor<2>,
+    terminated: Tensor<2>,
+    terms_sum: Tensor<1>,
+    /// `(row, events, length, per-vehicle returns)` of episodes that ended.
+    ends: Vec<(usize, u32, u32, Vec<f32>)>,
+    ended_rows: Vec<bool>,
+    done: Option<Tensor<1>>,
+}
+
+fn tensor2(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+    Tensor::<2>::from_data(TensorData::new(data, [rows, cols]), device)
+}
+
+fn host(t: Tensor<1>) -> Vec<f32> {
+    t.into_data().as_slice::<f32>().expect("f32").to_vec()
+}
+
+impl TrainEnv {
+    fn params(&self) -> &EnvParams {
+        match self {
+            TrainEnv::Cpu(e) => e.params(),
+            TrainEnv::Wgsl(e) => e.params(),
+        }
+    }
+
+    fn obs(&self, device: &Device) -> Tensor<2> {
+        let p = self.params();
+        match self {
+            TrainEnv::Cpu(e) => tensor2(e.output().obs.clone(), e.len(), p.obs_row, device),
+            TrainEnv::Wgsl(e) => e.output().obs.clone().reshape([e.len(), p.obs_row]),
+        }
+    }
+
+    fn step(&mut self, actions: Tensor<2>, device: &Device) -> Result<Step, InputError> {
+        let p = self.params().clone();
+        let nveh = p.nveh;
+        let (obs, final_obs, reward, terms, done, ret) = match self {
+            TrainEnv::Cpu(e) => {
+                let a = actions.into_data().as_slice::<f32>().expect("f32").to_vec();
+                let n = e.len();
+                let o = e.step(&a);
+                let done: Vec<f32> = (0..n)
+                    .flat_map(|i| {
+                        [
+                            o.terminated[i] as u8 as f32,
+                            o.truncated[i] as u8 as f32,
+                            o.events[i] as f32,
+                            o.episode_length[i] as f32,
+                        ]
+                    })
+                    .collect();
+                (
+                    tensor2(o.obs.clone(), n, p.obs_row, device),
+                    tensor2(o.final_obs.clone(), n, p.obs_row, device),
+                    tensor2(o.reward.clone(), n, nveh, device),
+                    tensor2(o.terms.clone(), n, nveh * NUM_TERMS, device),
+                    done,
+                    o.episode_return.clone(),
+                )
+            }
+            TrainEnv::Wgsl(e) => {
+                let n = e.len();
+                let o = e.step(actions.reshape([n * nveh * 2])).clone();
+                (
+                    o.obs.reshape([n, p.obs_row]),
+                    o.final_obs.reshape([n, p.obs_row]),
+                    o.reward.reshape([n, nveh]),
+                    o.terms.reshape([n, nveh * NUM_TERMS]),
+                    host(o.done),
+                    host(o.episode_return),
+                )
+            }
+        };
+        let n = done.len() / 4;
+        let mut ends = Vec::new();
+        let mut ended_rows = vec![false; n];
+        let mut term = vec![0.0f32; n];
+        for i in 0..n {
+            let d = &done[4 * i..4 * i + 4];
+            term[i] = d[0];
+            if d[2] as u32 & event::NONFINITE != 0 {
+                return Err(InputError::new(format!(
+                    "non-finite vehicle state in environment {i}: training stopped (the last checkpoint is kept)"
+                )));
+            }
+            if d[0] != 0.0 || d[1] != 0.0 {
+                ended_rows[i] = true;
+                ends.push((
+                    i,
+                    d[2] as u32,
+                    d[3] as u32,
+                    ret[i * nveh..(i + 1) * nveh].to_vec(),
+                ));
+            }
+        }
+        let done_t = match self {
+            TrainEnv::Wgsl(e) => Some(e.output().done.clone()),
+            TrainEnv::Cpu(_) => None,
+        };
+        Ok(Step {
+            obs,
+            final_obs,
+            reward,
+            terminated: tensor2(term, n, 1, device),
+            terms_sum: terms.sum_dim(0).reshape([nveh * NUM_TERMS]),
+            ends,
+            ended_rows,
+            done: done_t,
+        })
+    }
+}
+
+/// Exploration noise on the host (CPU path) or on the device (GPU path).
+enum Noise {
+    Host(OuNoise),
+    Device(OuDevice),
+}
+
+impl Noise {
+    fn apply(
+        &mut self,
+        step: u32,
+        policy: Tensor<2>,
+        prev: &Option<Step>,
+        device: &Device,
+    ) -> Tensor<2> {
+        let [n, m] = policy.dims();
+        match self {
+            Noise::Host(ou) => {
+                let ended = prev
+                    .as_ref()
+                    .map_or(vec![true; n], |s| s.ended_rows.clone());
+                let p = policy.into_data().as_slice::<f32>().expect("f32").to_vec();
+                tensor2(ou.apply(step, &p, &ended), n, m, device)
+            }
+            Noise::Device(ou) => {
+                let done = prev
+                    .as_ref()
+                    .and_then(|s| s.done.clone())
+                    .unwrap_or_else(|| Tensor::<1>::ones([n * 4], device));
+                ou.apply(step, policy.reshape([n * m]), done)
+                    .reshape([n, m])
+            }
+        }
+    }
+}
+
+/// Deterministic actions of every vehicle, one forward pass per agent: `n × (nveh · 2)`.
+pub fn act_all(agents: &[Td3], cfg: &Config, p: &EnvParams, obs: &Tensor<2>) -> Tensor<2> {
+    let n = obs.dims()[0];
+    let mut per_vehicle: Vec<Option<Tensor<2>>> = vec![None; p.nveh];
+    for (r, agent) in agents.iter().enumerate() {
+        let vs: Vec<usize> = (0..p.nveh).filter(|v| role_of(cfg, *v) == r).collect();
+        if vs.is_empty() {
+            continue;
+        }
+        let x = Tensor::cat(
+            vs.iter()
+                .map(|v| {
+                    obs.clone()
+                        .slice([0..n, p.obs_offset[*v]..p.obs_offset[*v] + p.obs_dim[*v]])
+                })
+                .collect(),
+            0,
+        );
+        let a = agent.act(x);
+        for (i, v) in vs.iter().enumerate() {
+            per_vehicle[*v] = Some(a.clone().slice([i * n..(i + 1) * n, 0..2]));
+        }
+    }
+    Tensor::cat(
+        per_vehicle
+            .into_iter()
+            .map(|a| a.expect("every vehicle has a role"))
+            .collect(),
+        1,
+    )
+}
+
+/// Metric names (CleanRL's vocabulary plus ours), also the `metrics.csv` columns after `step`.
+fn metric_names() -> Vec<String> {
+    let mut m: Vec<String> = [
+        "charts/SPS",
+        "charts/episodes",
+        "charts/success_rate",
+        "charts/collision_rate",
+        "charts/timeout_rate",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for r in ROLES {
+        m.push(format!("charts/episodic_return/{r}"));
+        m.push(format!("losses/qf_loss/{r}"));
+        m.push(format!("losses/actor_loss/{r}"));
+        m.push(format!("losses/q_mean/{r}"));
+        for t in TERMS {
+            m.push(format!("reward/{t}/{r}"));
+        }
+    }
+    m
+}
+
+/// Averages over one logging interval.
+#[derive(Default)]
+struct Interval {
+    episodes: u64,
+    success: u64,
+    collision: u64,
+    timeout: u64,
+    returns: [f64; 3],
+    return_counts: [u64; 3],
+    losses: [[f64; 3]; 3],
+    loss_counts: [[u64; 3]; 3],
+    terms: Option<Tensor<1>>,
+    steps: u64,
+}
+
+/// Trains per `cfg` and `opts`; returns the summary after the final evaluation.
+pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> {
+    // ── setup: device, environment, agents, replay, noise, run directory ──
+    let opened = open(opts.device)?;
+    let (device, device_name) = match &opened {
+        Opened::Wgpu(d) => (d.device.clone(), opened.describe()),
+        Opened::Cpu => (Device::flex(), "CPU reference + burn flex".to_string()),
+    };
+    device.seed(cfg.seed);
+    let n = cfg.envs as usize;
+    let t = &cfg.train;
+    let mut env = match &opened {
+        Opened::Wgpu(d) => TrainEnv::Wgsl(WgslEnv::new(cfg, n, &d.device, d.max_binding)?),
+        Opened::Cpu => TrainEnv::Cpu(BatchedEnv::new(cfg, n, 0)?),
+    };
+    let p = env.params().clone();
+    let nveh = p.nveh;
+    let obs_dims = [
+        p.obs_dim[0],
+        p.obs_dim.get(1).copied().unwrap_or(1),
+        p.obs_dim.get(1).copied().unwrap_or(1),
+    ];
+    let mut agents: Vec<Td3> = obs_dims
+        .iter()
+        .map(|d| Td3::new(*d, 2, t.td3.clone(), &device))
+        .collect();
+    let cap = t.replay_size as usize;
+    let mut replays: Vec<Replay> = obs_dims
+        .iter()
+        .map(|d| Replay::new(cap, *d, 2, &device))
+        .collect();
+    let sigma: Vec<f32> = (0..n)
+        .map(|i| {
+            if n > 1 {
+                t.ou_sigma + (t.ou_sigma_max - t.ou_sigma) * i as f32 / (n - 1) as f32
+            } else {
+                t.ou_sigma
+            }
+        })
+        .collect();
+    let mut noise = match &opened {
+        Opened::Wgpu(_) => Noise::Device(OuDevice::new(
+            &device,
+            cfg.seed,
+            n,
+            nveh * 2,
+            t.ou_alpha,
+            t.ou_mu,
+            &sigma,
+        )),
+        Opened::Cpu => Noise::Host(OuNoise::new(
+            cfg.seed,
+            n,
+            nveh * 2,
+            t.ou_alpha,
+            t.ou_mu,
+            sigma,
+        )),
+    };
+    let (run_dir, mut start_step) = match &opts.resume {
+        Some(dir) => (dir.clone(), resume(dir, &mut agents)?),
+        None => (new_run_dir(cfg, &opts.out_root)?, 0),
+    };
+    let io = |e: std::io::Error, what: &Path| InputError::new(format!("{}: {e}", what.display()));
+    std::fs::write(run_dir.join("config.toml"), cfg.to_toml())
+        .map_err(|e| io(e, &run_dir.join("config.toml")))?;
+    let csv_path = run_dir.join("metrics.csv");
+    let names = metric_names();
+    let new_csv = !csv_path.exists();
+    let mut csv = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&csv_path)
+        .map_err(|e| io(e, &csv_path))?;
+    if new_csv {
+        writeln!(csv, "step,{}", names.join(",")).map_err(|e| io(e, &csv_path))?;
+    }
+    let mut tb = EventWriter::create(&run_dir).map_err(|e| io(e, &run_dir))?;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second registration in one process (tests) fails; the first handler keeps working.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
+    let tty = std::io::stderr().is_terminal();
+    let say = |line: &str| {
+        if !opts.quiet {
+            if tty {
+                eprint!("\r\x1b[2K{line}");
+            } else {
+                eprintln!("{line}");
+            }
+        }
+    };
+    say(&format!(
+        "train: {} | {n} envs | approach {} | run {}",
+        device_name,
+        cfg.approach,
+        run_dir.display()
+    ));
+    if tty && !opts.quiet {
+        eprintln!();
+    }
+
+    // ── the loop ──
+    let started = Instant::now();
+    let mut interval = Interval::default();
+    let mut interval_start = Instant::now();
+    let mut last_success = 0.0;
+    let mut prev: Option<Step> = None;
+    let mut obs = env.obs(&device);
+    let mut interrupted = false;
+    let mut step = start_step;
+    while step < t.steps {
+        step += 1;
+        // act: random until learning starts, then the policy plus OU noise
+        let warmup = (step - 1) * n as u64 <= t.learning_starts && start_step == 0;
+        let actions = if warmup {
+            Tensor::<2>::random([n, nveh * 2], Distribution::Uniform(-1.0, 1.0), &device)
+        } else {
+            let policy = act_all(&agents, cfg, &p, &obs);
+            noise.apply(step as u32, policy, &prev, &device)
+        };
+        // step the batch (auto-reset inside; next_obs = final_obs)
+        let s = env.step(actions.clone(), &device)?;
+        // store one batch of transitions per agent
+        for (r, replay) in replays.iter_mut().enumerate() {
+            let vs: Vec<usize> = (0..nveh).filter(|v| role_of(cfg, *v) == r).collect();
+            if vs.is_empty() {
+                continue;
+            }
+            let cols = |x: &Tensor<2>, v: usize| {
+                x.clone()
+                    .slice([0..n, p.obs_offset[v]..p.obs_offset[v] + p.obs_dim[v]])
+            };
+            let cat =
+                |f: &dyn Fn(usize) -> Tensor<2>| Tensor::cat(vs.iter().map(|v| f(*v)).collect(), 0);
+            replay.push(&Batch {
+                obs: cat(&|v| cols(&obs, v)),
+                act: cat(&|v| actions.clone().slice([0..n, 2 * v..2 * v + 2])),
+                reward: cat(&|v| s.reward.clone().slice([0..n, v..v + 1])),
+                next_obs: cat(&|v| cols(&s.final_obs, v)),
+                terminated: cat(&|_| s.terminated.clone()),
+            });
+        }
+        // train every agent
+        if !warmup {
+            for _ in 0..t.updates_per_step {
+                for (r, agent) in agents.iter_mut().enumerate() {
+                    if replays[r].is_empty() {
+                        continue;
+                    }
+                    let st: UpdateStats = agent.update(&replays[r].sample(t.td3.batch_size));
+                    if !st.critic_loss.is_finite() || st.actor_loss.is_some_and(|a| !a.is_finite())
+                    {
+                        return Err(InputError::new(format!(
+                            "non-finite loss of the {} agent at step {step}: training stopped (the last checkpoint in {} is kept)",
+                            ROLES[r],
+                            run_dir.display()
+                        )));
+                    }
+                    interval.losses[r][0] += st.critic_loss as f64;
+                    interval.loss_counts[r][0] += 1;
+                    if let Some(a) = st.actor_loss {
+                        interval.losses[r][1] += a as f64;
+                        interval.loss_counts[r][1] += 1;
+                    }
+                    interval.losses[r][2] += st.q_mean as f64;
+                    interval.loss_counts[r][2] += 1;
+                }
+            }
+        }
+        // episode statistics
+        for (_, ev, _, rets) in &s.ends {
+            interval.episodes += 1;
+            let collided = ev & (event::OBSTACLE_COLLISION | event::AUV_COLLISION) != 0;
+            interval.success += (ev & event::REACHED != 0 && !collided) as u64;
+            interval.collision += collided as u64;
+            interval.timeout += (ev & event::TIME_LIMIT != 0) as u64;
+            for (v, ret) in rets.iter().enumerate() {
+                let r = role_of(cfg, v);
+                interval.returns[r] += *ret as f64;
+                interval.return_counts[r] += 1;
+            }
+        }
+        interval.terms = Some(match interval.terms.take() {
+            None => s.terms_sum.clone(),
+            Some(acc) => acc + s.terms_sum.clone(),
+        });
+        interval.steps += 1;
+        obs = s.obs.clone();
+        prev = Some(s);
+
+        // log
+        if step % t.log_every == 0 || step == t.steps {
+            let secs = interval_start.elapsed().as_secs_f64().max(1e-9);
+            let values = interval_values(&interval, cfg, secs, n);
+            let line: Vec<String> = values
+                .iter()
+                .map(|v| {
+                    if v.is_nan() {
+                        String::new()
+                    } else {
+                        format!("{v}")
+                    }
+                })
+                .collect();
+            writeln!(csv, "{step},{}", line.join(",")).map_err(|e| io(e, &csv_path))?;
+            for (name, v) in names.iter().zip(&values) {
+                if !v.is_nan() {
+                    tb.scalar(name, step, *v as f32)
+                        .map_err(|e| io(e, &run_dir))?;
+                }
+            }
+            tb.flush().map_err(|e| io(e, &run_dir))?;
+            if interval.episodes > 0 {
+                last_success = interval.success as f64 / interval.episodes as f64;
+            }
+            let sps = values[0];
+            let eta = (t.steps - step) as f64 * n as f64 / sps.max(1e-9);
+            let rets: Vec<String> = (0..3)
+                .map(|r| {
+                    let c = interval.return_counts[r];
+                    if c > 0 {
+                        format!("{} {:.1}", ROLES[r], interval.returns[r] / c as f64)
+                    } else {
+                        format!("{} —", ROLES[r])
+                    }
+                })
+                .collect();
+            say(&format!(
+                "step {step}/{} ({:.1}%) | {:.0} env-steps/s | ETA {}:{:02} | success {:.1}% | return {}",
+                t.steps,
+                100.0 * step as f64 / t.steps as f64,
+                sps,
+                (eta / 60.0) as u64,
+                (eta % 60.0) as u64,
+                100.0 * last_success,
+                rets.join(", ")
+            ));
+            interval = Interval::default();
+            interval_start = Instant::now();
+        }
+        // checkpoint
+        let out_of_time = t.minutes > 0.0 && started.elapsed().as_secs_f64() > 60.0 * t.minutes;
+        interrupted = stop.load(Ordering::SeqCst);
+        if step % t.checkpoint_every == 0 || step == t.steps || out_of_time || interrupted {
+            checkpoint(&run_dir, step, &agents)?;
+        }
+        if out_of_time || interrupted {
+            break;
+        }
+    }
+    start_step = step;
+    if tty && !opts.quiet {
+        eprintln!();
+    }
+
+    // ── final evaluation on the CPU reference ──
+    let eval = evaluate(
+        cfg,
+        &agents,
+        &device,
+        t.eval_episodes as usize,
+        cfg.seed.wrapping_add(1_000_003),
+    )?;
+    std::fs::write(
+        run_dir.join("eval.json"),
+        serde_json::to_string_pretty(&eval).expect("json"),
+    )
+    .map_err(|e| io(e, &run_dir.join("eval.json")))?;
+    Ok(TrainSummary {
+        run_dir,
+        steps: start_step,
+        wall_s: started.elapsed().as_secs_f64(),
+        device: device_name,
+        interrupted,
+        eval,
+    })
+}
+
+fn interval_values(iv: &Interval, cfg: &Config, secs: f64, n: usize) -> Vec<f64> {
+    let rate = |k: u64| {
+        if iv.episodes > 0 {
+            k as f64 / iv.episodes as f64
+        } else {
+            f64::NAN
+        }
+    };
+    let mut v = vec![
+        iv.steps as f64 * n as f64 / secs,
+        iv.episodes as f64,
+        rate(iv.success),
+        rate(iv.collision),
+        rate(iv.timeout),
+    ];
+    let terms = iv
+        .terms
+        .clone()
+        .map(|t| t.into_data().as_slice::<f32>().expect("f32").to_vec());
+    let nveh = cfg.num_vehicles();
+    for r in 0..3 {
+        let mean = |s: f64, c: u64| if c > 0 { s / c as f64 } else { f64::NAN };
+        v.push(mean(iv.returns[r], iv.return_counts[r]));
+        for k in 0..3 {
+            v.push(mean(iv.losses[r][k], iv.loss_counts[r][k]));
+        }
+        let vs: Vec<usize> = (0..nveh).filter(|x| role_of(cfg, *x) == r).collect();
+        for k in 0..NUM_TERMS {
+            let val = match (&terms, vs.is_empty()) {
+                (Some(t), false) => {
+                    vs.iter().map(|x| t[x * NUM_TERMS + k] as f64).sum::<f64>()
+                        / (vs.len() as f64 * iv.steps.max(1) as f64 * n as f64)
+                }
+                _ => f64::NAN,
+            };
+            v.push(val);
+        }
+    }
+    v
+}
+
+fn new_run_dir(cfg: &Config, root: &Path) -> Result<PathBuf, InputError> {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let mut dir = root.join(format!("approach{}__{}__{}", cfg.approach, cfg.seed, now));
+    let mut k = 1;
+    while dir.exists() {
+        dir = root.join(format!(
+            "approach{}__{}__{}_{k}",
+            cfg.approach, cfg.seed, now
+        ));
+        k += 1;
+    }
+    std::fs::create_dir_all(dir.join("checkpoints")).map_err(|e| {
+        InputError::new(format!(
+            "{}: cannot create the run directory: {e}",
+            dir.display()
+        ))
+    })?;
+    Ok(dir)
+}
+
+/// Writes `checkpoints/step_<k>` through a temporary name and a rename, then points `latest` at it.
+fn checkpoint(run_dir: &Path, step: u64, agents: &[Td3]) -> Result<(), InputError> {
+    if !agents.iter().all(Td3::is_finite) {
+        return Err(InputError::new(format!(
+            "non-finite network parameters at step {step}: training stopped (the last checkpoint in {} is kept)",
+            run_dir.display()
+        )));
+    }
+    let ck = run_dir.join("checkpoints");
+    let tmp = ck.join(format!(".tmp_step_{step}"));
+    let fin = ck.join(format!("step_{step}"));
+    let err =
+        |e: String| InputError::new(format!("{}: cannot write checkpoint: {e}", tmp.display()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    for (r, a) in agents.iter().enumerate() {
+        a.save(&tmp.join(ROLES[r])).map_err(err)?;
+    }
+    std::fs::write(tmp.join("step"), step.to_string()).map_err(|e| err(e.to_string()))?;
+    let _ = std::fs::remove_dir_all(&fin);
+    std::fs::rename(&tmp, &fin).map_err(|e| err(e.to_string()))?;
+    let latest_tmp = ck.join(".latest.tmp");
+    std::fs::write(&latest_tmp, format!("step_{step}")).map_err(|e| err(e.to_string()))?;
+    std::fs::rename(&latest_tmp, ck.join("latest")).map_err(|e| err(e.to_string()))
+}
+
+/// Loads the latest checkpoint of `dir` into `agents`; returns its step.
+fn resume(dir: &Path, agents: &mut [Td3]) -> Result<u64, InputError> {
+    let latest = dir.join("checkpoints").join("latest");
+    let name = std::fs::read_to_string(&latest).map_err(|e| {
+        InputError::new(format!(
+            "{}: no checkpoint to resume from ({e})",
+            latest.display()
+        ))
+    })?;
+    let ck = dir.join("checkpoints").join(name.trim());
+    for (r, a) in agents.iter_mut().enumerate() {
+        a.load(&ck.join(ROLES[r]))
+            .map_err(|e| InputError::new(format!("--resume: {e}")))?;
+    }
+    let step_file = ck.join("step");
+    let s = std::fs::read_to_string(&step_file)
+        .map_err(|e| InputError::new(format!("{}: {e}", step_file.display())))?;
+    s.trim()
+        .parse()
+        .map_err(|_| InputError::new(format!("{}: not a step number", step_file.display())))
+}
