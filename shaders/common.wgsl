@@ -130,7 +130,7 @@ fn circumcircle(a: vec2<f32>, b: vec2<f32>, c: vec2<f32>) -> vec3<f32> {
 }
 
 // ── reward.rs ────────────────────────────────────────────────────────────────────────────────
-const NUM_TERMS: u32 = 9u;
+const NUM_TERMS: u32 = 10u;
 const T_TARGET: u32 = 0u;
 const T_OBSTACLE: u32 = 1u;
 const T_COLLISION_AVOID: u32 = 2u;
@@ -140,6 +140,7 @@ const T_DISTANCE: u32 = 5u;
 const T_ANGLE: u32 = 6u;
 const T_GOAL: u32 = 7u;
 const T_FAILURE: u32 = 8u;
+const T_SPEED: u32 = 9u;
 
 fn avoid_penalty(d: f32, d_avoid: f32) -> f32 {
     if (d > d_avoid) {

@@ -40,7 +40,7 @@ var<private> head: u32;
 var<private> t: u32;
 var<private> tgt: vec2<f32>;
 var<private> current: vec2<f32>;
-var<private> terms: array<f32, 9>;
+var<private> terms: array<f32, 10>;
 var<private> slot_scaled: array<f32, 8>;
 var<private> slot_bearing: array<f32, 8>;
 var<private> slot_filled: array<bool, 8>;
@@ -329,6 +329,8 @@ fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
     if (v == 0u) {
         let los = atan2(tgt.y - s.s[1], tgt.x - s.s[0]);
         terms[T_TARGET] = -abs(wrap_pi(los - s.s[2]));
+        let vd = params.v_desired;
+        terms[T_SPEED] = -abs((sqrt(s.s[3] * s.s[3] + s.s[4] * s.s[4]) - vd) / vd);
         if ((events & EV_REACHED) != 0u) {
             terms[T_GOAL] = 1.0;
         }

@@ -777,6 +777,8 @@ fn reward_terms(
     if v == 0 {
         let los = (row.target[1] - s[1]).atan2(row.target[0] - s[0]);
         terms[term::TARGET] = -wrap_pi(los - s[2]).abs();
+        let vd = e.desired_speed;
+        terms[term::SPEED] = -(((s[3] * s[3] + s[4] * s[4]).sqrt() - vd) / vd).abs();
         if events & event::REACHED != 0 {
             terms[term::GOAL] = 1.0;
         }

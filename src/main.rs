@@ -242,6 +242,14 @@ fn run(cli: Cli) -> Result<(), InputError> {
 
 fn train(a: TrainArgs) -> Result<(), InputError> {
     let device: shoal::device::DeviceChoice = a.device.parse()?;
+    if let Some(dir) = &a.resume {
+        if !dir.join("checkpoints").join("latest").exists() {
+            return Err(InputError::new(format!(
+                "--resume {}: no checkpoint there (expected checkpoints/latest)",
+                dir.display()
+            )));
+        }
+    }
     // A resumed run keeps its own configuration unless another is given.
     let file = a
         .config

@@ -5,13 +5,19 @@ use burn::tensor::{Device, Distribution, Int, Tensor};
 
 use crate::td3::Batch;
 
+/// Field order in [`Replay::fields`].
+const OBS: usize = 0;
+const ACT: usize = 1;
+const REWARD: usize = 2;
+const NEXT_OBS: usize = 3;
+const TERMINATED: usize = 4;
+
 /// The ring.
 pub struct Replay {
-    obs: Tensor<2>,
-    act: Tensor<2>,
-    reward: Tensor<2>,
-    next_obs: Tensor<2>,
-    terminated: Tensor<2>,
+    /// obs, act, reward, next_obs, terminated: `capacity × ·` each. Held as `Option` so a write
+    /// can take the tensor out and hand it to `slice_assign` uniquely owned — burn then writes in
+    /// place instead of copying the whole buffer (measured: 120 ms a step at 1e6 rows otherwise).
+    fields: [Option<Tensor<2>>; 5],
     capacity: usize,
     len: usize,
     pos: usize,
@@ -21,13 +27,9 @@ pub struct Replay {
 impl Replay {
     /// An empty ring of `capacity` rows.
     pub fn new(capacity: usize, obs_dim: usize, act_dim: usize, device: &Device) -> Self {
-        let z = |d: usize| Tensor::<2>::zeros([capacity, d], device);
+        let z = |d: usize| Some(Tensor::<2>::zeros([capacity, d], device));
         Replay {
-            obs: z(obs_dim),
-            act: z(act_dim),
-            reward: z(1),
-            next_obs: z(obs_dim),
-            terminated: z(1),
+            fields: [z(obs_dim), z(act_dim), z(1), z(obs_dim), z(1)],
             capacity,
             len: 0,
             pos: 0,
@@ -64,15 +66,22 @@ impl Replay {
 
     fn write(&mut self, at: usize, rows: std::ops::Range<usize>, b: &Batch) {
         let k = rows.len();
-        let put = |dst: Tensor<2>, src: &Tensor<2>| {
+        for (f, src) in [
+            (OBS, &b.obs),
+            (ACT, &b.act),
+            (REWARD, &b.reward),
+            (NEXT_OBS, &b.next_obs),
+            (TERMINATED, &b.terminated),
+        ] {
             let d = src.dims()[1];
-            dst.slice_assign([at..at + k, 0..d], src.clone().slice([rows.clone(), 0..d]))
-        };
-        self.obs = put(self.obs.clone(), &b.obs);
-        self.act = put(self.act.clone(), &b.act);
-        self.reward = put(self.reward.clone(), &b.reward);
-        self.next_obs = put(self.next_obs.clone(), &b.next_obs);
-        self.terminated = put(self.terminated.clone(), &b.terminated);
+            let dst = self.fields[f].take().expect("replay field present");
+            self.fields[f] =
+                Some(dst.slice_assign([at..at + k, 0..d], src.clone().slice([rows.clone(), 0..d])));
+        }
+    }
+
+    fn field(&self, f: usize) -> Tensor<2> {
+        self.fields[f].clone().expect("replay field present")
     }
 
     /// A uniform mini-batch of `size` rows (with replacement).
@@ -84,11 +93,11 @@ impl Replay {
             &self.device,
         );
         Batch {
-            obs: self.obs.clone().select(0, idx.clone()),
-            act: self.act.clone().select(0, idx.clone()),
-            reward: self.reward.clone().select(0, idx.clone()),
-            next_obs: self.next_obs.clone().select(0, idx.clone()),
-            terminated: self.terminated.clone().select(0, idx),
+            obs: self.field(OBS).select(0, idx.clone()),
+            act: self.field(ACT).select(0, idx.clone()),
+            reward: self.field(REWARD).select(0, idx.clone()),
+            next_obs: self.field(NEXT_OBS).select(0, idx.clone()),
+            terminated: self.field(TERMINATED).select(0, idx),
         }
     }
 }

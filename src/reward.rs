@@ -18,9 +18,10 @@ pub const TERMS: [&str; NUM_TERMS] = [
     "angle",
     "goal",
     "failure",
+    "speed",
 ];
 /// Number of reward terms.
-pub const NUM_TERMS: usize = 9;
+pub const NUM_TERMS: usize = 10;
 
 /// Index of each term in [`TERMS`].
 #[allow(missing_docs)]
@@ -34,6 +35,7 @@ pub mod term {
     pub const ANGLE: usize = 6;
     pub const GOAL: usize = 7;
     pub const FAILURE: usize = 8;
+    pub const SPEED: usize = 9;
 }
 
 /// Weights of the reward terms and the safety margin (the paper gives no values; see MODEL.md).
@@ -60,6 +62,9 @@ pub struct RewardConfig {
     pub w_failure: f32,
     /// `d_safe`, the safety margin beyond the shell (eqs 12–14), m (default: 5.0)
     pub d_safe: f32,
+    /// Weight of the leader's speed term `−|V_L − V_d| / V_d` (not in the paper: without it the
+    /// leader may outrun its followers, which cannot then keep formation) (default: 0.5)
+    pub w_speed: f32,
 }
 
 impl Default for RewardConfig {
@@ -75,6 +80,7 @@ impl Default for RewardConfig {
             w_goal: 50.0,
             w_failure: 50.0,
             d_safe: 5.0,
+            w_speed: 0.5,
         }
     }
 }
@@ -92,6 +98,7 @@ impl RewardConfig {
             self.w_angle,
             self.w_goal,
             self.w_failure,
+            self.w_speed,
         ]
     }
 }

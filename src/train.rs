@@ -357,6 +357,15 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
             sigma,
         )),
     };
+    if opts.resume.is_some()
+        && matches!(opened, Opened::Cpu)
+        && std::env::var_os("BURN_DEVICE").is_none()
+    {
+        // burn materialises loaded optimiser state on the default device (wgpu first) before
+        // moving it; on the CPU path keep that on the CPU, so a machine without a GPU can resume.
+        // SAFETY: nothing else reads or writes BURN_DEVICE concurrently.
+        unsafe { std::env::set_var("BURN_DEVICE", "flex") };
+    }
     let (run_dir, mut start_step) = match &opts.resume {
         Some(dir) => (dir.clone(), resume(dir, &mut agents)?),
         None => (new_run_dir(cfg, &opts.out_root)?, 0),

@@ -71,6 +71,8 @@ fn approach_1_terms_match_hand_computation() {
     // Eq. 15, normalised: −3.64/13 and 0.
     assert!((l[term::THRUST] + 3.64 / 13.0).abs() < 1e-5);
     assert_eq!(l[term::RUDDER], 0.0);
+    // Speed term (leader): at 1.5 m/s and cruise thrust, |V − V_d| / V_d ≈ 0.
+    assert!(l[term::SPEED].abs() < 2e-3, "speed term {}", l[term::SPEED]);
     assert_eq!(
         [
             l[term::DISTANCE],

@@ -1,0 +1,242 @@
+//! `trainer train` end to end on the CPU path: a short training on a small formation task
+//! improves the leader's return over the untrained policy by a stated margin; the run directory
+//! holds what the docs promise; a resumed run continues its step counter; Ctrl-C writes a
+//! checkpoint and exits cleanly; resuming from nothing is an input error.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use burn::tensor::Device;
+use shoal::config::Config;
+use shoal::device::DeviceChoice;
+use shoal::eval::evaluate;
+use shoal::td3::Td3;
+use shoal::train::{RunOptions, run};
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let p = std::env::temp_dir().join(format!("shoal-train-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&p);
+    std::fs::create_dir_all(&p).unwrap();
+    p
+}
+
+/// A small task that a few thousand updates can improve: no obstacles, 30 s episodes, followers
+/// starting near their slots, the extended observation (followers see their own yaw rate, which
+/// the unstable yaw mode needs), small networks with a faster critic.
+fn small_task() -> Config {
+    let mut cfg = Config::default();
+    cfg.envs = 32;
+    cfg.observation = shoal::config::ObservationKind::Extended;
+    cfg.obstacles.count = 0;
+    cfg.obstacles.on_path = 0;
+    cfg.env.max_steps = 60;
+    cfg.env.randomize_start = true;
+    cfg.train.steps = 1500;
+    cfg.train.learning_starts = 3000;
+    cfg.train.updates_per_step = 2;
+    cfg.train.log_every = 200;
+    cfg.train.checkpoint_every = 600;
+    cfg.train.eval_episodes = 128;
+    cfg.train.replay_size = 200_000;
+    cfg.train.ou_sigma = 0.2;
+    cfg.train.ou_sigma_max = 0.2;
+    cfg.train.td3.hidden = [64, 64];
+    cfg.train.td3.critic_lr = 1e-3;
+    cfg.train.td3.batch_size = 128;
+    cfg.train.td3.gamma = 0.9;
+    cfg
+}
+
+fn opts(root: &Path) -> RunOptions {
+    RunOptions {
+        device: DeviceChoice::Cpu,
+        out_root: root.to_path_buf(),
+        resume: None,
+        quiet: true,
+    }
+}
+
+#[test]
+fn short_training_improves_the_leaders_return() {
+    let cfg = small_task();
+    let device = Device::flex();
+    device.seed(cfg.seed);
+    let p = shoal::env::EnvParams::new(&cfg).unwrap();
+    let fresh: Vec<Td3> = [p.obs_dim[0], p.obs_dim[1], p.obs_dim[1]]
+        .iter()
+        .map(|d| Td3::new(*d, 2, cfg.train.td3.clone(), &device))
+        .collect();
+    // The same evaluation episodes as the run's final evaluation.
+    let before = evaluate(
+        &cfg,
+        &fresh,
+        &device,
+        cfg.train.eval_episodes as usize,
+        cfg.seed.wrapping_add(1_000_003),
+    )
+    .unwrap();
+    let root = temp_dir("learn");
+    let after = run(&cfg, &opts(&root)).unwrap().eval;
+    // Returns are negative (penalties); "improves by 25 %" = the penalty shrinks by a quarter
+    // (measured: −77 → −25). The followers do not yet learn to hold formation in budgets like this
+    // one (issue 4 stays open; see docs/RESULTS.md), so their returns are only reported.
+    let (b, a) = (before.mean_return[0], after.mean_return[0]);
+    assert!(
+        a > b + 0.25 * b.abs(),
+        "leader: return {b:.1} untrained → {a:.1} trained (needs +25 %)"
+    );
+    eprintln!(
+        "followers (reported, not asserted): left {:.1} → {:.1}, right {:.1} → {:.1}",
+        before.mean_return[1], after.mean_return[1], before.mean_return[2], after.mean_return[2]
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn run_directory_holds_config_metrics_events_and_checkpoints_and_resume_continues() {
+    let mut cfg = small_task();
+    cfg.envs = 8;
+    cfg.train.steps = 120;
+    cfg.train.learning_starts = 400;
+    cfg.train.log_every = 40;
+    cfg.train.checkpoint_every = 100;
+    cfg.train.eval_episodes = 8;
+    let root = temp_dir("dir");
+    let s = run(&cfg, &opts(&root)).unwrap();
+    let d = &s.run_dir;
+    let name = d.file_name().unwrap().to_string_lossy().to_string();
+    assert!(name.starts_with("approach1__0__"), "{name}");
+    assert_eq!(
+        Config::from_file(&d.join("config.toml")).unwrap(),
+        cfg,
+        "the resolved config is written"
+    );
+    let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(lines[0].starts_with("step,charts/SPS,") && lines[0].contains("losses/qf_loss/leader"));
+    assert_eq!(lines.len(), 1 + 3, "rows at steps 40, 80, 120");
+    assert!(std::fs::read_dir(d).unwrap().any(|e| {
+        e.unwrap()
+            .file_name()
+            .to_string_lossy()
+            .starts_with("events.out.tfevents.")
+    }));
+    assert_eq!(
+        std::fs::read_to_string(d.join("checkpoints/latest")).unwrap(),
+        "step_120"
+    );
+    assert!(d.join("checkpoints/step_100/leader/actor.bpk").exists());
+    assert!(d.join("eval.json").exists());
+    // Resume for 60 more steps: the step counter continues and metrics are appended.
+    cfg.train.steps = 180;
+    let s2 = run(
+        &cfg,
+        &RunOptions {
+            resume: Some(d.clone()),
+            ..opts(&root)
+        },
+    )
+    .unwrap();
+    assert_eq!(s2.steps, 180);
+    assert_eq!(
+        std::fs::read_to_string(d.join("checkpoints/latest")).unwrap(),
+        "step_180"
+    );
+    let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
+    assert!(
+        csv.lines().last().unwrap().starts_with("160,")
+            || csv.lines().last().unwrap().starts_with("180,")
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn resume_without_a_checkpoint_is_an_input_error() {
+    let dir = temp_dir("nockpt");
+    let o = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args([
+            "train",
+            "--device",
+            "cpu",
+            "--resume",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--resume") && err.contains("checkpoints/latest"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
+    let root = temp_dir("sigint");
+    let cfg_path = root.join("c.toml");
+    std::fs::write(&cfg_path, "envs = 8\n[train]\nsteps = 100000000\nlearning_starts = 0\nlog_every = 10\neval_episodes = 4\nreplay_size = 100000\n[train.td3]\nhidden = [32, 32]\nbatch_size = 32\n").unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args([
+            "train",
+            "--device",
+            "cpu",
+            "--config",
+            cfg_path.to_str().unwrap(),
+            "--out",
+            root.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until it is training (a metrics row exists), then interrupt.
+    let t0 = std::time::Instant::now();
+    loop {
+        let csv = std::fs::read_dir(&root)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .map(|e| e.path().join("metrics.csv"))
+            .find(|p| p.exists());
+        if csv.is_some_and(|p| {
+            std::fs::read_to_string(p)
+                .unwrap_or_default()
+                .lines()
+                .count()
+                > 1
+        }) {
+            break;
+        }
+        assert!(t0.elapsed().as_secs() < 60, "training did not start");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "exit {:?}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("interrupted, checkpoint written"),
+        "{stdout}"
+    );
+    let run_dir = std::fs::read_dir(&root)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .find(|p| p.is_dir())
+        .unwrap();
+    assert!(run_dir.join("checkpoints/latest").exists());
+    let _ = std::fs::remove_dir_all(&root);
+}
