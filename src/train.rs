@@ -526,7 +526,23 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
                 last_success = interval.success as f64 / interval.episodes as f64;
             }
             let sps = values[0];
-            let eta = (t.steps - step) as f64 * n as f64 / sps.max(1e-9);
+            let mut eta = (t.steps - step) as f64 * n as f64 / sps.max(1e-9);
+            let mut progress = format!(
+                "step {step}/{} ({:.1}%)",
+                t.steps,
+                100.0 * step as f64 / t.steps as f64
+            );
+            if t.minutes > 0.0 {
+                let left = 60.0 * t.minutes - started.elapsed().as_secs_f64();
+                if left < eta {
+                    eta = left.max(0.0);
+                    progress = format!(
+                        "step {step} ({:.1} of {:.1} min)",
+                        started.elapsed().as_secs_f64() / 60.0,
+                        t.minutes
+                    );
+                }
+            }
             let rets: Vec<String> = (0..3)
                 .map(|r| {
                     let c = interval.return_counts[r];
@@ -538,10 +554,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
                 })
                 .collect();
             say(&format!(
-                "step {step}/{} ({:.1}%) | {:.0} env-steps/s | ETA {}:{:02} | success {:.1}% | return {}",
-                t.steps,
-                100.0 * step as f64 / t.steps as f64,
-                sps,
+                "{progress} | {sps:.0} env-steps/s | ETA {}:{:02} | success {:.1}% | return {}",
                 (eta / 60.0) as u64,
                 (eta % 60.0) as u64,
                 100.0 * last_success,
