@@ -142,3 +142,68 @@ pub fn markdown(rows: &[BenchRow]) -> String {
     }
     s
 }
+
+/// Learner throughput: TD3 updates per second of one agent (400/300 networks of the config,
+/// observation 9, action 2 — a follower of approach 1) at `batch`, on `device`. Every update reads
+/// its losses back, so each one is synchronised.
+pub fn learner(
+    cfg: &Config,
+    device: &burn::tensor::Device,
+    device_name: &str,
+    batch: usize,
+    min_secs: f64,
+) -> BenchRow {
+    use crate::td3::{Batch, Td3, Td3Config};
+    let td3 = Td3Config {
+        batch_size: batch,
+        ..cfg.train.td3.clone()
+    };
+    let mut agent = Td3::new(9, 2, td3, device);
+    let rnd = |cols: usize| {
+        Tensor::<2>::random(
+            [batch, cols],
+            burn::tensor::Distribution::Uniform(-1.0, 1.0),
+            device,
+        )
+    };
+    let b = Batch {
+        obs: rnd(9),
+        act: rnd(2),
+        reward: rnd(1),
+        next_obs: rnd(9),
+        terminated: rnd(1).greater_elem(0.9).float(),
+    };
+    agent.update(&b);
+    let start = Instant::now();
+    let mut updates = 0u32;
+    while start.elapsed().as_secs_f64() < min_secs || updates < 5 {
+        agent.update(&b);
+        updates += 1;
+    }
+    let secs = start.elapsed().as_secs_f64();
+    BenchRow {
+        backend: "td3-update".into(),
+        device: device_name.into(),
+        envs: batch,
+        steps: updates,
+        formation_steps_per_s: updates as f64 / secs,
+        auv_steps_per_s: f64::NAN,
+    }
+}
+
+/// A Markdown table of learner rows (`envs` holds the batch size, the rate is updates/s).
+pub fn learner_markdown(rows: &[BenchRow]) -> String {
+    let mut s = String::from(
+        "| batch | device | updates/s (one agent) | ms per update |\n|---:|---|---:|---:|\n",
+    );
+    for r in rows {
+        s += &format!(
+            "| {} | {} | {:.1} | {:.1} |\n",
+            r.envs,
+            r.device,
+            r.formation_steps_per_s,
+            1000.0 / r.formation_steps_per_s
+        );
+    }
+    s
+}

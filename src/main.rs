@@ -129,6 +129,9 @@ enum Command {
         /// Print exactly one JSON object instead of a table.
         #[arg(long)]
         json: bool,
+        /// Also measure TD3 updates per second at batch 256 and 4096 on each device.
+        #[arg(long)]
+        learner: bool,
     },
 }
 
@@ -236,7 +239,8 @@ fn run(cli: Cli) -> Result<(), InputError> {
             secs,
             config,
             json,
-        } => bench(device, &envs, secs, config.as_deref(), json),
+            learner,
+        } => bench(device, &envs, secs, config.as_deref(), json, learner),
     }
 }
 
@@ -313,6 +317,7 @@ fn bench(
     secs: f64,
     config: Option<&std::path::Path>,
     json: bool,
+    learner: bool,
 ) -> Result<(), InputError> {
     use shoal::device::{DeviceChoice, Opened, open};
     if !(secs.is_finite() && secs > 0.0) {
@@ -353,16 +358,39 @@ fn bench(
             eprintln!("bench: {n} envs done");
         }
     }
+    let mut learners = Vec::new();
+    if learner {
+        let flex = burn::tensor::Device::flex();
+        for batch in [256, 4096] {
+            learners.push(shoal::bench::learner(
+                &cfg,
+                &flex,
+                "burn flex (CPU)",
+                batch,
+                secs,
+            ));
+            if let Some(Opened::Wgpu(d)) = &wgpu {
+                learners.push(shoal::bench::learner(&cfg, &d.device, &d.name, batch, secs));
+            }
+        }
+    }
     if json {
         let obj = serde_json::json!({
             "machine": machine(),
             "config": "embedded default",
             "results": rows,
+            "learner": learners,
         });
         println!("{obj}");
     } else {
         println!("machine: {}", machine());
         print!("{}", shoal::bench::markdown(&rows));
+        if learner {
+            print!(
+                "\nTD3 updates (400/300, obs 9, act 2):\n\n{}",
+                shoal::bench::learner_markdown(&learners)
+            );
+        }
     }
     Ok(())
 }
