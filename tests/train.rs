@@ -240,3 +240,48 @@ fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
     assert!(run_dir.join("checkpoints/latest").exists());
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn training_on_the_software_adapter_keeps_env_replay_and_learners_on_the_device() {
+    let Some(_) = shoal::device::software_for_tests("training_on_the_software_adapter") else {
+        return;
+    };
+    let mut cfg = small_task();
+    cfg.envs = 8;
+    cfg.train.steps = 30;
+    cfg.train.learning_starts = 80;
+    cfg.train.updates_per_step = 1;
+    cfg.train.log_every = 10;
+    cfg.train.checkpoint_every = 30;
+    cfg.train.eval_episodes = 4;
+    cfg.train.replay_size = 10_000;
+    cfg.train.td3.hidden = [16, 16];
+    cfg.train.td3.batch_size = 16;
+    let root = temp_dir("gpu");
+    let s = run(
+        &cfg,
+        &RunOptions {
+            device: DeviceChoice::Software,
+            ..opts(&root)
+        },
+    )
+    .unwrap();
+    assert!(s.device.contains("software wgpu adapter"), "{}", s.device);
+    assert_eq!(s.steps, 30);
+    let csv = std::fs::read_to_string(s.run_dir.join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3);
+    // After learning starts, losses are logged.
+    let last: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let q = header
+        .iter()
+        .position(|h| *h == "losses/qf_loss/leader")
+        .unwrap();
+    assert!(
+        last[q].parse::<f64>().unwrap().is_finite(),
+        "critic loss logged: {}",
+        last[q]
+    );
+    assert_eq!(s.eval.episodes, 4);
+    let _ = std::fs::remove_dir_all(&root);
+}
