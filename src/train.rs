@@ -24,7 +24,7 @@ use crate::replay::Replay;
 use crate::reward::{NUM_TERMS, TERMS};
 use crate::td3::{Batch, Td3, UpdateStats};
 use crate::tensorboard::EventWriter;
-use crate::wgsl_env::WgslEnv;
+use crate::wgsl_env::{WgslEnv, host};
 
 /// The three learner roles, in agent order.
 pub const ROLES: [&str; 3] = ["leader", "left", "right"];
@@ -93,10 +93,6 @@ fn tensor2(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<
     Tensor::<2>::from_data(TensorData::new(data, [rows, cols]), device)
 }
 
-fn host(t: Tensor<1>) -> Vec<f32> {
-    t.into_data().as_slice::<f32>().expect("f32").to_vec()
-}
-
 impl TrainEnv {
     fn params(&self) -> &EnvParams {
         match self {
@@ -148,8 +144,8 @@ impl TrainEnv {
                     o.final_obs.reshape([n, p.obs_row]),
                     o.reward.reshape([n, nveh]),
                     o.terms.reshape([n, nveh * NUM_TERMS]),
-                    host(o.done),
-                    host(o.episode_return),
+                    host(&o.done),
+                    host(&o.episode_return),
                 )
             }
         };
