@@ -3,6 +3,11 @@
 // workgroup size and the entry point's body (reset or step).
 // Bindings follow the argument order of `WgslEnv::launch` (src/wgsl_env.rs); all read_write
 // (burn's pooled buffers conflict with read-only bindings).
+// Twins: reset_row, place_obstacles, fill_history, measured, step_row, is_terminal, check_events,
+// gauss_markov_step, update_disturbances, reward_terms, total_reward, delay_substeps, sense, observe.
+// Without a twin (row layout plumbing, or a Rust closure): load_row, store_row, obstacle, ring_at,
+// ring_get, ring_put, ring_ago (`ago`), clear_of (`clear`), push, push_bearings, is_finite
+// (`f32::is_finite`), row_key.
 
 @group(0) @binding(0) var<storage, read_write> params: Params;
 @group(0) @binding(1) var<storage, read_write> stepinfo: array<u32>;   // [step k, n_rows, 0, 0]
