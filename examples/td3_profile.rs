@@ -8,8 +8,15 @@ fn main() {
     let device = Device::flex();
     let cfg = Td3Config::default();
     let mut agent = Td3::new(9, 2, cfg.clone(), &device);
-    let rnd = |r: usize, c: usize| Tensor::<2>::random([r, c], Distribution::Uniform(-1.0, 1.0), &device);
-    let b = Batch { obs: rnd(256, 9), act: rnd(256, 2), reward: rnd(256, 1), next_obs: rnd(256, 9), terminated: rnd(256, 1) };
+    let rnd =
+        |r: usize, c: usize| Tensor::<2>::random([r, c], Distribution::Uniform(-1.0, 1.0), &device);
+    let b = Batch {
+        obs: rnd(256, 9),
+        act: rnd(256, 2),
+        reward: rnd(256, 1),
+        next_obs: rnd(256, 9),
+        terminated: rnd(256, 1),
+    };
     for _ in 0..5 {
         agent.update(&b);
     }
@@ -17,12 +24,18 @@ fn main() {
     for _ in 0..40 {
         agent.update(&b);
     }
-    println!("update: {:.2} ms", t.elapsed().as_secs_f64() * 1000.0 / 40.0);
+    println!(
+        "update: {:.2} ms",
+        t.elapsed().as_secs_f64() * 1000.0 / 40.0
+    );
     let t = Instant::now();
     for _ in 0..40 {
         let _ = agent.act(b.obs.clone()).into_data();
     }
-    println!("act (256 rows): {:.2} ms", t.elapsed().as_secs_f64() * 1000.0 / 40.0);
+    println!(
+        "act (256 rows): {:.2} ms",
+        t.elapsed().as_secs_f64() * 1000.0 / 40.0
+    );
     let m = shoal::td3::Mlp::new(11, 1, [400, 300], &device.clone().autodiff());
     let tm = m.clone();
     let t = Instant::now();
@@ -31,19 +44,28 @@ fn main() {
         tm2 = soft_update(tm2, &m, 0.005);
     }
     let _ = burn::module::Module::num_params(&tm2);
-    println!("soft_update one critic: {:.2} ms", t.elapsed().as_secs_f64() * 1000.0 / 40.0);
+    println!(
+        "soft_update one critic: {:.2} ms",
+        t.elapsed().as_secs_f64() * 1000.0 / 40.0
+    );
     let x = rnd(256, 11);
     let t = Instant::now();
     for _ in 0..40 {
         let y = m.forward(x.clone().autodiff());
         let _ = y.mean().into_scalar::<f32>();
     }
-    println!("critic forward (autodiff device): {:.2} ms", t.elapsed().as_secs_f64() * 1000.0 / 40.0);
+    println!(
+        "critic forward (autodiff device): {:.2} ms",
+        t.elapsed().as_secs_f64() * 1000.0 / 40.0
+    );
     let t = Instant::now();
     for _ in 0..40 {
         let y = m.forward(x.clone().autodiff());
         let g = y.mean().backward();
         drop(g);
     }
-    println!("critic forward+backward: {:.2} ms", t.elapsed().as_secs_f64() * 1000.0 / 40.0);
+    println!(
+        "critic forward+backward: {:.2} ms",
+        t.elapsed().as_secs_f64() * 1000.0 / 40.0
+    );
 }

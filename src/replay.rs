@@ -1,7 +1,9 @@
 //! A replay ring on the learner's device: one tensor per field, `N` rows written per environment
 //! step, mini-batches sampled on the device by uniform random indices.
 
-use burn::tensor::{Device, Distribution, Int, Tensor};
+use burn::tensor::{Device, Int, Tensor, TensorData};
+
+use crate::rng::{Key, Stream, draw_u32};
 
 use crate::td3::Batch;
 
@@ -84,14 +86,15 @@ impl Replay {
         self.fields[f].clone().expect("replay field present")
     }
 
-    /// A uniform mini-batch of `size` rows (with replacement).
-    pub fn sample(&self, size: usize) -> Batch {
+    /// A uniform mini-batch of `size` rows (with replacement), the indices drawn from the
+    /// counter generator under `key` (a learner's [`crate::td3::Td3::key`]).
+    pub fn sample(&self, size: usize, key: Key) -> Batch {
         assert!(self.len > 0, "sampling an empty replay");
-        let idx = Tensor::<1, Int>::random(
-            [size],
-            Distribution::Uniform(0.0, self.len as f64),
-            &self.device,
-        );
+        let len = self.len as u64;
+        let rows: Vec<i64> = (0..size as u32)
+            .map(|i| ((draw_u32(key, Stream::Learner, (1 << 30) | i) as u64 * len) >> 32) as i64)
+            .collect();
+        let idx = Tensor::<1, Int>::from_data(TensorData::new(rows, [size]), &self.device);
         Batch {
             obs: self.field(OBS).select(0, idx.clone()),
             act: self.field(ACT).select(0, idx.clone()),

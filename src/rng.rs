@@ -28,6 +28,9 @@ pub enum Stream {
     Exploration = 5,
     /// Actions of the random policy used by `trainer rollout` and the benchmarks.
     RandomPolicy = 6,
+    /// Learner randomness: target-policy smoothing noise and replay sample indices, keyed
+    /// `(seed, agent, update)` so that training does not depend on thread scheduling.
+    Learner = 7,
 }
 
 /// One round of the `lowbias32` hash. Twin: `mix32` in `shaders/rng.wgsl`.

@@ -14,7 +14,9 @@ use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
 use burn::nn::{Linear, LinearConfig};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::relu;
-use burn::tensor::{Device, Distribution, Tensor};
+use burn::tensor::{Device, Tensor, TensorData};
+
+use crate::rng::{Key, Stream, normal};
 
 /// Hyper-parameters of one learner (Table 3 defaults).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -134,6 +136,7 @@ pub struct Td3 {
     /// Critic updates done.
     pub updates: u64,
     device: Device,
+    seed: (u64, u32),
 }
 
 impl Td3 {
@@ -156,7 +159,20 @@ impl Td3 {
             updates: 0,
             cfg,
             device: device.clone(),
+            seed: (0, 0),
         }
+    }
+
+    /// Keys this learner's random draws: `(seed, agent)` set apart, the update counter advancing.
+    pub fn seeded(mut self, seed: u64, agent: u32) -> Self {
+        self.seed = (seed, agent);
+        self
+    }
+
+    /// The generator key of the current update (index space: `[0, 2³⁰)` smoothing noise,
+    /// `[2³⁰, 2³¹)` replay indices).
+    pub fn key(&self) -> Key {
+        Key::new(self.seed.0, self.seed.1, self.updates as u32)
     }
 
     /// Deterministic actions `μ(s) ∈ [-1, 1]` for a batch of observations (no autodiff).
@@ -170,12 +186,12 @@ impl Td3 {
         let n = b.obs.dims()[0];
         let act_dim = b.act.dims()[1];
         // ── TD target (no gradients) ──
-        let eps = Tensor::<2>::random(
-            [n, act_dim],
-            Distribution::Normal(0.0, cfg.target_noise as f64),
-            &self.device,
-        )
-        .clamp(-cfg.noise_clip, cfg.noise_clip);
+        let key = self.key();
+        let z: Vec<f32> = (0..(n * act_dim) as u32)
+            .map(|i| cfg.target_noise * normal(key, Stream::Learner, i))
+            .collect();
+        let eps = Tensor::<2>::from_data(TensorData::new(z, [n, act_dim]), &self.device)
+            .clamp(-cfg.noise_clip, cfg.noise_clip);
         let next_act =
             (self.actor_target.forward(b.next_obs.clone()).tanh() + eps).clamp(-1.0, 1.0);
         let (t1, t2) = self.critic_target.forward(b.next_obs.clone(), next_act);

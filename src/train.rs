@@ -318,7 +318,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
     ];
     let mut agents: Vec<Td3> = obs_dims
         .iter()
-        .map(|d| Td3::new(*d, 2, t.td3.clone(), &device))
+        .enumerate()
+        .map(|(r, d)| Td3::new(*d, 2, t.td3.clone(), &device).seeded(cfg.seed, r as u32))
         .collect();
     let cap = t.replay_size as usize;
     let mut replays: Vec<Replay> = obs_dims
@@ -451,11 +452,42 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         // train every agent
         if !warmup {
             for _ in 0..t.updates_per_step {
-                for (r, agent) in agents.iter_mut().enumerate() {
-                    if replays[r].is_empty() {
-                        continue;
-                    }
-                    let st: UpdateStats = agent.update(&replays[r].sample(t.td3.batch_size));
+                // The three agents are independent: on the CPU path their updates overlap on the
+                // cores (one thread each); on a wgpu device they are queued in turn.
+                let parallel = matches!(env, TrainEnv::Cpu(_));
+                let stats: Vec<Option<UpdateStats>> = if parallel {
+                    std::thread::scope(|sc| {
+                        let handles: Vec<_> = agents
+                            .iter_mut()
+                            .zip(&replays)
+                            .map(|(agent, replay)| {
+                                sc.spawn(move || {
+                                    (!replay.is_empty()).then(|| {
+                                        let b = replay.sample(t.td3.batch_size, agent.key());
+                                        agent.update(&b)
+                                    })
+                                })
+                            })
+                            .collect();
+                        handles
+                            .into_iter()
+                            .map(|h| h.join().expect("learner thread"))
+                            .collect()
+                    })
+                } else {
+                    agents
+                        .iter_mut()
+                        .zip(&replays)
+                        .map(|(agent, replay)| {
+                            (!replay.is_empty()).then(|| {
+                                let b = replay.sample(t.td3.batch_size, agent.key());
+                                agent.update(&b)
+                            })
+                        })
+                        .collect()
+                };
+                for (r, st) in stats.into_iter().enumerate() {
+                    let Some(st) = st else { continue };
                     if !st.critic_loss.is_finite() || st.actor_loss.is_some_and(|a| !a.is_finite())
                     {
                         return Err(InputError::new(format!(

@@ -46,7 +46,8 @@ fn td3_learns_a_contextual_bandit_to_near_its_optimum() {
     for _ in 0..600 {
         let (b, _) = bandit_batch(16, Some(&agent), 0.3, &device);
         replay.push(&b);
-        let stats = agent.update(&replay.sample(cfg.batch_size));
+        let batch = replay.sample(cfg.batch_size, agent.key());
+        let stats = agent.update(&batch);
         assert!(stats.critic_loss.is_finite());
     }
     let (_, trained) = bandit_batch(4096, Some(&agent), 0.0, &device);
@@ -78,7 +79,7 @@ fn replay_wraps_around_and_samples_stored_rows() {
     }
     assert_eq!(r.len(), 5);
     // Rows 0..8 went into a ring of 5 in order, so it holds the last five: 4, 5, 6, 7, 8.
-    let s = r.sample(200);
+    let s = r.sample(200, shoal::rng::Key::new(0, 0, 0));
     let got = s.obs.into_data().as_slice::<f32>().unwrap().to_vec();
     let mut seen: Vec<i32> = got.iter().map(|x| *x as i32).collect();
     seen.sort();

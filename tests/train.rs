@@ -285,3 +285,50 @@ fn training_on_the_software_adapter_keeps_env_replay_and_learners_on_the_device(
     assert_eq!(s.eval.episodes, 4);
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn same_seed_trains_the_same_policies_although_agents_update_in_parallel() {
+    // The three agents' updates run on separate threads (CPU path); their randomness is keyed by
+    // (seed, agent, update), so thread scheduling cannot change the result.
+    let mut cfg = small_task();
+    cfg.envs = 8;
+    cfg.train.steps = 150;
+    cfg.train.learning_starts = 400;
+    cfg.train.log_every = 50;
+    cfg.train.eval_episodes = 16;
+    let root = temp_dir("repro");
+    let a = run(&cfg, &opts(&root)).unwrap();
+    let b = run(&cfg, &opts(&root)).unwrap();
+    // Debug strings, since NaN (no formation error after a 30 s episode) never equals itself.
+    assert_eq!(
+        format!("{:?}", a.eval),
+        format!("{:?}", b.eval),
+        "same seed, same evaluation"
+    );
+    let returns = |d: &Path| {
+        let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
+        // Everything but the wall-clock column (charts/SPS).
+        csv.lines()
+            .map(|l| {
+                l.split(',')
+                    .enumerate()
+                    .filter(|(i, _)| *i != 1)
+                    .map(|(_, v)| v.to_string())
+                    .collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        returns(&a.run_dir),
+        returns(&b.run_dir),
+        "same seed, same training curves and losses"
+    );
+    cfg.seed = 1;
+    let c = run(&cfg, &opts(&root)).unwrap();
+    assert_ne!(
+        format!("{:?}", a.eval),
+        format!("{:?}", c.eval),
+        "another seed, another run"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
