@@ -137,7 +137,9 @@ fn place_obstacles(key: Key) {
     let size = params.arena;
     for (var j = 0u; j < params.nobs; j++) {
         var placed = vec3<f32>(0.0, 0.0, 0.0);
-        for (var tr = 0u; tr < OBSTACLE_TRIES; tr++) {
+        // No tries while obstacles are off: every one stays absent.
+        let tries = select(0u, OBSTACLE_TRIES, params.obstacles_active != 0u);
+        for (var tr = 0u; tr < tries; tr++) {
             let i = RI_OBSTACLE + (j * OBSTACLE_TRIES + tr) * 4u;
             let r = uniform_range(key, STREAM_RESET, i, params.obst_rmin, params.obst_rmax);
             var x: f32;

@@ -73,4 +73,5 @@ struct Params {
     obs_offset: array<u32, 16>,
     start_x: array<f32, 16>,
     start_y: array<f32, 16>,
+    obstacles_active: u32,
 }

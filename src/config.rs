@@ -124,6 +124,8 @@ pub struct TrainConfig {
     pub checkpoint_every: u64,
     /// Episodes of the deterministic policy evaluated at the end (default: 256)
     pub eval_episodes: u32,
+    /// Curriculum (paper §5.3): episodes have no obstacles until this batched step (default: 0)
+    pub obstacles_from_step: u64,
     /// The learner's hyper-parameters.
     pub td3: crate::td3::Td3Config,
 }
@@ -143,6 +145,7 @@ impl Default for TrainConfig {
             log_every: 100,
             checkpoint_every: 5000,
             eval_episodes: 256,
+            obstacles_from_step: 0,
             td3: crate::td3::Td3Config::default(),
         }
     }
@@ -631,6 +634,12 @@ impl Config {
             1e12,
         )?;
         range("train.eval_episodes", t.eval_episodes as f64, 0.0, 1e7)?;
+        range(
+            "train.obstacles_from_step",
+            t.obstacles_from_step as f64,
+            0.0,
+            1e12,
+        )?;
         let l = &t.td3;
         range("train.td3.hidden[0]", l.hidden[0] as f64, 1.0, 65536.0)?;
         range("train.td3.hidden[1]", l.hidden[1] as f64, 1.0, 65536.0)?;

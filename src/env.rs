@@ -85,6 +85,9 @@ pub struct EnvParams {
     pub obs_offset: Vec<usize>,
     /// Sum of `obs_dim`.
     pub obs_row: usize,
+    /// Whether new episodes get obstacles (false during the first phase of a curriculum, paper
+    /// §5.3: formation keeping first, obstacles later). Set with `set_obstacles_active`.
+    pub obstacles_active: bool,
 }
 
 impl EnvParams {
@@ -132,6 +135,7 @@ impl EnvParams {
             obs_dim,
             obs_offset,
             obs_row: acc,
+            obstacles_active: true,
         })
     }
 
@@ -388,6 +392,11 @@ impl BatchedEnv {
         self.out.final_obs.copy_from_slice(&self.out.obs);
     }
 
+    /// Turns obstacles on or off for episodes that start from now on (a curriculum's phases).
+    pub fn set_obstacles_active(&mut self, on: bool) {
+        self.params.obstacles_active = on;
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.rows.len()
@@ -546,7 +555,13 @@ fn place_obstacles(p: &EnvParams, key: Key, row: &mut RowState) {
     let (ex, ey) = ((tx - lx) / len, (ty - ly) / len);
     for j in 0..o.count {
         let mut placed = [0.0f32; 3];
-        for t in 0..OBSTACLE_TRIES {
+        // No tries while obstacles are off: every one stays absent.
+        let tries = if p.obstacles_active {
+            OBSTACLE_TRIES
+        } else {
+            0
+        };
+        for t in 0..tries {
             let i = reset_index::OBSTACLE + (j * OBSTACLE_TRIES + t) * 4;
             let r = uniform_range(key, s, i, o.radius_min, o.radius_max);
             let (x, y) = if j < o.on_path {

@@ -101,6 +101,20 @@ impl TrainEnv {
         }
     }
 
+    fn set_obstacles_active(&mut self, on: bool) {
+        match self {
+            TrainEnv::Cpu(e) => e.set_obstacles_active(on),
+            TrainEnv::Wgsl(e) => e.set_obstacles_active(on),
+        }
+    }
+
+    fn reset_all(&mut self) {
+        match self {
+            TrainEnv::Cpu(e) => e.reset_all(),
+            TrainEnv::Wgsl(e) => e.reset_all(),
+        }
+    }
+
     fn obs(&self, device: &Device) -> Tensor<2> {
         let p = self.params();
         match self {
@@ -367,6 +381,11 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         Some(dir) => (dir.clone(), resume(dir, &mut agents)?),
         None => (new_run_dir(cfg, &opts.out_root)?, 0),
     };
+    if t.obstacles_from_step > start_step {
+        // Curriculum: formation keeping first, obstacles from `obstacles_from_step` on.
+        env.set_obstacles_active(false);
+        env.reset_all();
+    }
     let io = |e: std::io::Error, what: &Path| InputError::new(format!("{}: {e}", what.display()));
     std::fs::write(run_dir.join("config.toml"), cfg.to_toml())
         .map_err(|e| io(e, &run_dir.join("config.toml")))?;
@@ -419,6 +438,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
     let mut step = start_step;
     while step < t.steps {
         step += 1;
+        if t.obstacles_from_step > 0 && step == t.obstacles_from_step {
+            env.set_obstacles_active(true);
+        }
         // act: random until learning starts, then the policy plus OU noise
         let warmup = (step - 1) * n as u64 <= t.learning_starts && start_step == 0;
         let actions = if warmup {

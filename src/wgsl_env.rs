@@ -244,12 +244,13 @@ pub struct GpuParams {
     pub obs_offset: [u32; MAX_VEHICLES],
     pub start_x: [f32; MAX_VEHICLES],
     pub start_y: [f32; MAX_VEHICLES],
+    pub obstacles_active: u32,
 }
 
 /// Size of `GpuParams` in bytes (also the WGSL struct's size, checked by the naga test).
 pub const GPU_PARAMS_BYTES: usize = std::mem::size_of::<GpuParams>();
 const _: () =
-    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES));
+    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 1));
 
 impl GpuParams {
     /// Packs the parameters; derived values (radians, φ = exp(−Δt/T), the delay law's mass) are
@@ -316,6 +317,7 @@ impl GpuParams {
         g.off_ret = l.off_ret as u32;
         g.stride = l.stride as u32;
         g.obs_row = p.obs_row as u32;
+        g.obstacles_active = p.obstacles_active as u32;
         g.start_x[0] = cfg.formation.leader_start[0];
         g.start_y[0] = cfg.formation.leader_start[1];
         for v in 0..p.nveh {
@@ -443,6 +445,13 @@ impl WgslEnv {
     /// The state layout.
     pub fn layout(&self) -> &Layout {
         &self.layout
+    }
+
+    /// Turns obstacles on or off for episodes that start from now on (re-uploads the parameters).
+    pub fn set_obstacles_active(&mut self, on: bool) {
+        self.params.obstacles_active = on;
+        let g = GpuParams::new(&self.params, &self.layout);
+        self.gpu_params = bytes_tensor(&self.state, bytemuck::bytes_of(&g));
     }
 
     /// Resets every row with step key 0.

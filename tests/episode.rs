@@ -296,3 +296,22 @@ fn heading_controller_at_the_default_decision_interval_reaches_every_target() {
     let ok = reached.iter().filter(|r| **r).count();
     assert_eq!(ok, n, "{ok}/{n} first episodes reached the target");
 }
+
+#[test]
+fn curriculum_switch_turns_obstacles_off_and_on_for_new_episodes() {
+    let cfg = Config::default();
+    let mut env = BatchedEnv::new(&cfg, 64, 1).unwrap();
+    let present = |env: &BatchedEnv| {
+        env.rows()
+            .iter()
+            .filter(|r| r.obstacles.iter().any(|o| o[2] > 0.0))
+            .count()
+    };
+    assert_eq!(present(&env), 64, "obstacles by default");
+    env.set_obstacles_active(false);
+    env.reset_all();
+    assert_eq!(present(&env), 0, "none while the curriculum keeps them off");
+    env.set_obstacles_active(true);
+    env.reset_all();
+    assert_eq!(present(&env), 64);
+}

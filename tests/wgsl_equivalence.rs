@@ -220,6 +220,11 @@ fn equivalent(approach: u8, observation: ObservationKind) {
     let mut actions = vec![0.0; n * nveh * 2];
     let (mut ends, mut terminations) = (0, 0);
     for k in 1..=200u32 {
+        if k == 120 {
+            // Curriculum switch (paper §5.3): episodes starting from now on have no obstacles.
+            cpu.set_obstacles_active(false);
+            gpu.set_obstacles_active(false);
+        }
         random_actions(5, k, n, nveh, &mut actions);
         let start = gpu.read_rows();
         cpu.rows_mut().clone_from_slice(&start);
@@ -239,6 +244,16 @@ fn equivalent(approach: u8, observation: ObservationKind) {
     assert!(
         ends > n && terminations > 0,
         "the run must cross resets of both kinds ({ends} ends, {terminations} terminations)"
+    );
+    // Episodes begun after the switch at step 120 (at most 80 decisions old) have no obstacles.
+    let rows = gpu.read_rows();
+    let fresh: Vec<&RowState> = rows.iter().filter(|r| r.t < 80).collect();
+    assert!(!fresh.is_empty());
+    assert!(
+        fresh
+            .iter()
+            .all(|r| r.obstacles.iter().all(|o| o[2] == 0.0)),
+        "obstacles after the switch"
     );
 }
 
