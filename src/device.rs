@@ -155,7 +155,7 @@ fn hardware() -> Result<WgpuDevice, String> {
 /// For GPU tests: the adapter to test on — the software one, or the hardware GPU when
 /// `SHOAL_TEST_DEVICE=gpu` (the lent-GPU check, `scripts/device_check.sh`). Without one the test
 /// prints a loud skip and returns `None`, unless `SHOAL_REQUIRE_GPU_TESTS=1`, where it fails.
-pub fn software_for_tests(test: &str) -> Option<WgpuDevice> {
+pub fn test_adapter(test: &str) -> Option<WgpuDevice> {
     let choice = match std::env::var("SHOAL_TEST_DEVICE").as_deref() {
         Ok("gpu") => DeviceChoice::Gpu,
         _ => DeviceChoice::Software,

@@ -153,13 +153,21 @@ impl TrainEnv {
             TrainEnv::Wgsl(e) => {
                 let n = e.len();
                 let o = e.step(actions.reshape([n * nveh * 2])).clone();
+                // One read-back per step (the flags); the returns only when an episode ended.
+                let done = host(&o.done);
+                let ended = done.chunks(4).any(|d| d[0] != 0.0 || d[1] != 0.0);
+                let ret = if ended {
+                    host(&o.episode_return)
+                } else {
+                    vec![0.0; n * nveh]
+                };
                 (
                     o.obs.reshape([n, p.obs_row]),
                     o.final_obs.reshape([n, p.obs_row]),
                     o.reward.reshape([n, nveh]),
                     o.terms.reshape([n, nveh * NUM_TERMS]),
-                    host(&o.done),
-                    host(&o.episode_return),
+                    done,
+                    ret,
                 )
             }
         };

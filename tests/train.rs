@@ -243,7 +243,7 @@ fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
 
 #[test]
 fn training_on_the_software_adapter_keeps_env_replay_and_learners_on_the_device() {
-    let Some(_) = shoal::device::software_for_tests("training_on_the_software_adapter") else {
+    let Some(_) = shoal::device::test_adapter("training_on_the_software_adapter") else {
         return;
     };
     let mut cfg = small_task();

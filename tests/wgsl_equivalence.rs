@@ -9,7 +9,7 @@
 //! navigation error on, for both approaches and both observation variants.
 
 use shoal::config::{Config, ObservationKind};
-use shoal::device::software_for_tests;
+use shoal::device::test_adapter;
 use shoal::env::{BatchedEnv, RowState, StepOutput, random_actions};
 use shoal::rng::{Key, Stream, draw_u32, normal, uniform_range, uniform01};
 use shoal::wgsl_env::{WgslEnv, probe_draws};
@@ -128,7 +128,7 @@ fn assert_outputs(step: u32, c: &StepOutput, g: &StepOutput) {
 
 #[test]
 fn generator_draws_are_bit_exact() {
-    let Some(dev) = software_for_tests("generator_draws_are_bit_exact") else {
+    let Some(dev) = test_adapter("generator_draws_are_bit_exact") else {
         return;
     };
     let streams = [
@@ -199,7 +199,7 @@ fn config(approach: u8, observation: ObservationKind) -> Config {
 
 fn equivalent(approach: u8, observation: ObservationKind) {
     let name = format!("wgsl_equals_cpu_approach_{approach}_{observation:?}");
-    let Some(dev) = software_for_tests(&name) else {
+    let Some(dev) = test_adapter(&name) else {
         return;
     };
     let cfg = config(approach, observation);
@@ -279,7 +279,7 @@ fn wgsl_equals_cpu_approach_2_extended_observation() {
 
 #[test]
 fn batch_past_the_storage_binding_limit_is_refused_with_what_to_change() {
-    let Some(dev) = software_for_tests("batch_past_the_storage_binding_limit") else {
+    let Some(dev) = test_adapter("batch_past_the_storage_binding_limit") else {
         return;
     };
     let cfg = config(1, ObservationKind::Paper);
@@ -299,7 +299,7 @@ fn batch_past_the_storage_binding_limit_is_refused_with_what_to_change() {
 
 #[test]
 fn trainer_bench_prints_one_json_object_with_both_backends() {
-    let Some(_) = software_for_tests("trainer_bench_prints_one_json_object") else {
+    let Some(_) = test_adapter("trainer_bench_prints_one_json_object") else {
         return;
     };
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
@@ -325,7 +325,7 @@ fn trainer_bench_prints_one_json_object_with_both_backends() {
 #[test]
 fn ou_noise_on_the_device_equals_the_host_process() {
     use shoal::noise::{OuDevice, OuNoise};
-    let Some(dev) = software_for_tests("ou_noise_on_the_device_equals_the_host_process") else {
+    let Some(dev) = test_adapter("ou_noise_on_the_device_equals_the_host_process") else {
         return;
     };
     let (rows, per_row) = (256, 6);
