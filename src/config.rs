@@ -762,7 +762,7 @@ fn check_keys(
 }
 
 /// Turns a TOML error into one line: file, line, dotted key where it can be found, message.
-fn toml_error(origin: &str, text: &str, e: &toml::de::Error) -> InputError {
+pub(crate) fn toml_error(origin: &str, text: &str, e: &toml::de::Error) -> InputError {
     let msg = e
         .message()
         .lines()

@@ -862,6 +862,19 @@ fn delay_substeps(p: &EnvParams, key: Key, link: u32) -> usize {
     ((tau / p.cfg.vehicle.dt + 0.5).floor() as usize).min(p.ring_len - 1)
 }
 
+/// What follower `v` knows of its parent at this decision: the parent's measured state as the
+/// delayed message delivers it — the same draw [`observe`] uses, so a hand-written controller
+/// (`baseline`) sees what the learned one sees. `key` is `Key::new(seed, row, step)`.
+pub fn parent_message(p: &EnvParams, key: Key, row: &RowState, v: usize) -> VehicleState {
+    let lag = delay_substeps(p, key, v as u32);
+    row.ring[((row.head + p.ring_len - lag) % p.ring_len) * p.nveh + p.parent[v]]
+}
+
+/// Vehicle `v`'s own measured state (navigation error on x, y, ψ included).
+pub fn own_measurement(p: &EnvParams, row: &RowState, v: usize) -> VehicleState {
+    row.ring[row.head * p.nveh + v]
+}
+
 /// Observations of every vehicle (eqs 8–9, or the extended variant) from measured, delayed states,
 /// written into one row of `obs`. Twin: `observe`.
 pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
@@ -927,7 +940,7 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
                 }
             }
         } else {
-            let lead = ago(p.parent[v], delay_substeps(p, key, v as u32));
+            let lead = parent_message(p, key, row, v);
             let (d, lam) = formation_geometry(lead[0], lead[1], lead[2], me[0], me[1]);
             push((d - p.desired_dist[v]) / p.desired_dist[v]);
             push(wrap_pi(lam - p.desired_angle[v]));

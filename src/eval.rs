@@ -1,50 +1,487 @@
-//! Deterministic evaluation of trained agents on the CPU reference: one episode in each of
-//! `episodes` rows (seeded apart from training), actions without noise, and the metrics of the
-//! paper's claims — success, collisions, time-outs, returns, and formation errors after form-up.
+//! Evaluation behind `trainer eval` and the end of `trainer train`: one deterministic episode per
+//! row of a batched CPU-reference environment (thousands at once), driven by the learned actors
+//! or the classical [`Baseline`], from the config's random episode distribution or from a
+//! [`Scenario`]'s fixed start. Each episode leaves an [`EpisodeRecord`]; [`metrics`] pools records
+//! into the published numbers with 95 % confidence intervals.
 //!
-//! Form-up: a follower's errors count from 60 s after the episode's start ([`FORM_UP_S`]); the
-//! paper's followers start 42 m from the leader and need about that long to reach their slots at
-//! the speeds allowed.
+//! Definitions (also in the README):
+//! - success: the leader reached the target and nothing collided; collisions split into obstacle
+//!   and AUV–AUV; time-outs; a vehicle leaving the arena.
+//! - form-up: formation errors count from [`FORM_UP_S`] = 60 s after the start (the paper's
+//!   followers start 42 m from the leader and need about that long to reach their slots), on every
+//!   decision of every follower while the episode lasts; RMS pooled over those decisions.
+//! - time to target and path length (the leader's): over successful episodes.
+//! - control effort: mean over vehicles and decisions of `|X_prop|/X_max + |δ_r|/δ_max` (the two
+//!   terms of eq. 15), between 3/13 and 2.
+//! - intervals: Wilson score intervals for rates; normal intervals for means; a percentile bootstrap
+//!   over episodes (1 000 resamples, fixed seed) for the RMS errors.
 
 use burn::tensor::{Device, Tensor, TensorData};
+use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
+use crate::baseline::Baseline;
 use crate::config::Config;
-use crate::env::{BatchedEnv, event};
+use crate::env::{BatchedEnv, EnvParams, event, own_measurement};
 use crate::error::InputError;
 use crate::geometry::{formation_geometry, wrap_pi};
+use crate::policy::Policy;
+use crate::scenario::Scenario;
 use crate::td3::Td3;
-use crate::train::{ROLES, act_all, role_of};
+use crate::train::{ROLES, act_roles, role_of};
 
 /// Seconds after an episode's start from which formation errors count.
 pub const FORM_UP_S: f32 = 60.0;
 
-/// What an evaluation measured.
+/// Who drives the vehicles.
+pub enum Controller<'a> {
+    /// Learners being trained (deterministic actors).
+    Td3(&'a [Td3], Device),
+    /// A loaded policy.
+    Policy(&'a Policy, Device),
+    /// The classical baseline.
+    Baseline,
+}
+
+impl Controller<'_> {
+    /// `learned` or `baseline`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Controller::Baseline => "baseline",
+            _ => "learned",
+        }
+    }
+}
+
+/// What one episode measured.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EpisodeRecord {
+    /// Event bits of its last step.
+    pub events: u32,
+    /// Decisions taken.
+    pub length: u32,
+    /// `(role, return)` per vehicle.
+    pub returns: Vec<(usize, f32)>,
+    /// The leader's path length, m.
+    pub path_m: f64,
+    /// Sum over vehicles and decisions of `|X|/X_max + |δ|/δ_max`, and the count.
+    pub effort: (f64, u64),
+    /// Sums of squared distance (m²) and angle (deg²) errors after form-up, and the count.
+    pub formation: (f64, f64, u64),
+}
+
+impl EpisodeRecord {
+    /// Leader reached the target with no collision.
+    pub fn success(&self) -> bool {
+        self.events & event::REACHED != 0 && !self.collided()
+    }
+
+    /// Any collision.
+    pub fn collided(&self) -> bool {
+        self.events & (event::OBSTACLE_COLLISION | event::AUV_COLLISION) != 0
+    }
+}
+
+/// One recorded episode, for figures: true states, measured poses, inputs and formation errors
+/// at every decision (before the step), plus the scene.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Trace {
+    /// Scenario name (`random` without one).
+    pub scenario: String,
+    /// `learned` or `baseline`.
+    pub controller: String,
+    /// Time of each sample, s.
+    pub t: Vec<f32>,
+    /// `[x, y, ψ, u, v, r]` per sample per vehicle (true state).
+    pub veh: Vec<Vec<[f32; 6]>>,
+    /// Navigation error `[e_x, e_y, e_ψ]` per sample per vehicle (m, m, rad).
+    pub nav_error: Vec<Vec<[f32; 3]>>,
+    /// `[X_prop N, δ_r deg]` applied from each sample on, per vehicle.
+    pub inputs: Vec<Vec<[f32; 2]>>,
+    /// `[d − d_desired m, wrapped λ − λ_desired deg]` per sample per follower (index v − 1).
+    pub formation_error: Vec<Vec<[f32; 2]>>,
+    /// Target `[x, y]`.
+    pub target: [f32; 2],
+    /// Obstacles `[x, y, r]`.
+    pub obstacles: Vec<[f32; 3]>,
+    /// Arena side, m.
+    pub arena: f32,
+    /// Event bits at the end.
+    pub events: u32,
+}
+
+/// A batch to evaluate.
+pub struct Request<'a> {
+    /// Base configuration (the policy's).
+    pub cfg: &'a Config,
+    /// Episodes.
+    pub episodes: usize,
+    /// Seed of the episodes' draws (kept apart from training's).
+    pub seed: u64,
+    /// Fixed start, or the config's random episodes.
+    pub scenario: Option<&'a Scenario>,
+    /// Record a [`Trace`] of the first this many episodes.
+    pub record: usize,
+}
+
+/// Runs the episodes of `req` with `ctl`; returns their records (in row order) and the traces.
+pub fn run(
+    req: &Request,
+    ctl: &mut Controller,
+) -> Result<(Vec<EpisodeRecord>, Vec<Trace>), InputError> {
+    let n = req.episodes;
+    if n == 0 {
+        return Ok((Vec::new(), Vec::new()));
+    }
+    let mut cfg = match req.scenario {
+        Some(s) => s.config(req.cfg, "scenario")?,
+        None => req.cfg.clone(),
+    };
+    cfg.seed = req.scenario.and_then(|s| s.seed).unwrap_or(req.seed);
+    let mut env = BatchedEnv::new(&cfg, n, 0)?;
+    if let Some(s) = req.scenario {
+        s.apply(&mut env);
+    }
+    let p = env.params().clone();
+    let nveh = p.nveh;
+    let h = cfg.env.decision_interval;
+    let mut baseline = Baseline::new(n, nveh);
+    let mut live = vec![true; n];
+    let mut recs: Vec<EpisodeRecord> = vec![EpisodeRecord::default(); n];
+    let rec_n = req.record.min(n);
+    let name = req
+        .scenario
+        .map_or("random".to_string(), |s| s.name.clone());
+    let mut traces: Vec<Trace> = (0..rec_n)
+        .map(|i| Trace {
+            scenario: name.clone(),
+            controller: ctl.kind().into(),
+            target: env.rows()[i].target,
+            obstacles: env.rows()[i]
+                .obstacles
+                .iter()
+                .filter(|o| o[2] > 0.0)
+                .copied()
+                .collect(),
+            arena: cfg.env.arena_size,
+            ..Trace::default()
+        })
+        .collect();
+    for _ in 0..cfg.env.max_steps {
+        let a = actions(ctl, &cfg, &p, &env, &mut baseline);
+        // Before the step: traces, path and effort bookkeeping use the pre-step state.
+        let before: Vec<[f32; 2]> = env
+            .rows()
+            .iter()
+            .map(|r| [r.veh[0][0], r.veh[0][1]])
+            .collect();
+        for (i, tr) in traces.iter_mut().enumerate() {
+            if live[i] {
+                record_sample(tr, &p, &env, i, &a, h);
+            }
+        }
+        for i in 0..n {
+            if live[i] {
+                for v in 0..nveh {
+                    let (x, d) = p
+                        .limits
+                        .action_to_inputs(a[(i * nveh + v) * 2], a[(i * nveh + v) * 2 + 1]);
+                    recs[i].effort.0 +=
+                        (x.abs() / p.limits.thrust[1] + d.abs() / p.limits.rudder_max) as f64;
+                    recs[i].effort.1 += 1;
+                }
+            }
+        }
+        let out = env.step(&a).clone();
+        for i in 0..n {
+            if !live[i] {
+                continue;
+            }
+            let r = &mut recs[i];
+            if out.terminated[i] || out.truncated[i] {
+                live[i] = false;
+                r.events = out.events[i];
+                r.length = out.episode_length[i];
+                r.returns = (0..nveh)
+                    .map(|v| (role_of(&cfg, v), out.episode_return[i * nveh + v]))
+                    .collect();
+                // The last step's displacement went with the reset: the path ends one decision
+                // short (at most ~1 m).
+                if i < rec_n {
+                    traces[i].events = out.events[i];
+                }
+                continue;
+            }
+            let row = &env.rows()[i];
+            let dx = row.veh[0][0] - before[i][0];
+            let dy = row.veh[0][1] - before[i][1];
+            r.path_m += ((dx * dx + dy * dy) as f64).sqrt();
+            if row.t as f32 * h >= FORM_UP_S {
+                for v in 1..nveh {
+                    let l = row.veh[p.parent[v]];
+                    let (d, lam) =
+                        formation_geometry(l[0], l[1], l[2], row.veh[v][0], row.veh[v][1]);
+                    r.formation.0 += ((d - p.desired_dist[v]) as f64).powi(2);
+                    r.formation.1 +=
+                        (wrap_pi(lam - p.desired_angle[v]).to_degrees() as f64).powi(2);
+                    r.formation.2 += 1;
+                }
+            }
+        }
+        // Rows whose episode ended restart; the baseline's integrators must too (unused after).
+        for i in 0..n {
+            if out.terminated[i] || out.truncated[i] {
+                baseline.reset_row(i, nveh);
+            }
+        }
+        if live.iter().all(|l| !l) {
+            break;
+        }
+    }
+    Ok((recs, traces))
+}
+
+fn actions(
+    ctl: &mut Controller,
+    cfg: &Config,
+    p: &EnvParams,
+    env: &BatchedEnv,
+    baseline: &mut Baseline,
+) -> Vec<f32> {
+    let n = env.len();
+    let tensor = |dev: &Device| {
+        Tensor::<2>::from_data(
+            TensorData::new(env.output().obs.clone(), [n, p.obs_row]),
+            dev,
+        )
+    };
+    let host = |t: Tensor<2>| t.into_data().as_slice::<f32>().expect("f32").to_vec();
+    match ctl {
+        Controller::Td3(agents, dev) => {
+            host(act_roles(&|r, x| agents[r].act(x), cfg, p, &tensor(dev)))
+        }
+        Controller::Policy(pol, dev) => {
+            host(act_roles(&|r, x| pol.act(r, x), cfg, p, &tensor(dev)))
+        }
+        Controller::Baseline => baseline.act(env),
+    }
+}
+
+fn record_sample(tr: &mut Trace, p: &EnvParams, env: &BatchedEnv, i: usize, a: &[f32], h: f32) {
+    let row = &env.rows()[i];
+    let nveh = p.nveh;
+    tr.t.push(row.t as f32 * h);
+    tr.veh.push(row.veh.clone());
+    tr.nav_error.push(
+        (0..nveh)
+            .map(|v| {
+                let m = own_measurement(p, row, v);
+                [
+                    m[0] - row.veh[v][0],
+                    m[1] - row.veh[v][1],
+                    wrap_pi(m[2] - row.veh[v][2]),
+                ]
+            })
+            .collect(),
+    );
+    tr.inputs.push(
+        (0..nveh)
+            .map(|v| {
+                let (x, d) = p
+                    .limits
+                    .action_to_inputs(a[(i * nveh + v) * 2], a[(i * nveh + v) * 2 + 1]);
+                [x, d.to_degrees()]
+            })
+            .collect(),
+    );
+    tr.formation_error.push(
+        (1..nveh)
+            .map(|v| {
+                let l = row.veh[p.parent[v]];
+                let (d, lam) = formation_geometry(l[0], l[1], l[2], row.veh[v][0], row.veh[v][1]);
+                [
+                    d - p.desired_dist[v],
+                    wrap_pi(lam - p.desired_angle[v]).to_degrees(),
+                ]
+            })
+            .collect(),
+    );
+}
+
+/// The published metrics of a set of episodes (field names are the `--json` keys).
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
 pub struct EvalMetrics {
     /// Episodes evaluated.
     pub episodes: u64,
     /// Leader reached the target without any collision.
     pub success_rate: f64,
+    /// 95 % Wilson interval of `success_rate`.
+    pub success_rate_ci95: [f64; 2],
     /// Any collision (obstacle or AUV).
     pub collision_rate: f64,
+    /// 95 % interval.
+    pub collision_rate_ci95: [f64; 2],
     /// Obstacle collisions.
     pub obstacle_collision_rate: f64,
+    /// 95 % interval.
+    pub obstacle_collision_rate_ci95: [f64; 2],
     /// AUV–AUV collisions.
     pub auv_collision_rate: f64,
+    /// 95 % interval.
+    pub auv_collision_rate_ci95: [f64; 2],
     /// Ended by the time limit.
     pub timeout_rate: f64,
+    /// 95 % interval.
+    pub timeout_rate_ci95: [f64; 2],
     /// A vehicle left the arena.
     pub left_arena_rate: f64,
+    /// 95 % interval.
+    pub left_arena_rate_ci95: [f64; 2],
     /// RMS of `d_FL − d_desired` over followers and decisions after form-up, m.
     pub formation_dist_rmse_m: f64,
+    /// 95 % bootstrap interval.
+    pub formation_dist_rmse_m_ci95: [f64; 2],
     /// RMS of the wrapped formation-angle error after form-up, degrees.
     pub formation_angle_rmse_deg: f64,
+    /// 95 % bootstrap interval.
+    pub formation_angle_rmse_deg_ci95: [f64; 2],
+    /// Mean time for the leader to reach the target, successful episodes, s.
+    pub mean_time_to_target_s: f64,
+    /// 95 % interval.
+    pub mean_time_to_target_s_ci95: [f64; 2],
+    /// Mean path length of the leader, successful episodes, m.
+    pub mean_path_length_m: f64,
+    /// 95 % interval.
+    pub mean_path_length_m_ci95: [f64; 2],
+    /// Mean of `|X|/X_max + |δ|/δ_max` over vehicles and decisions.
+    pub mean_control_effort: f64,
+    /// 95 % interval.
+    pub mean_control_effort_ci95: [f64; 2],
     /// Mean episode return per role (leader, left, right).
     pub mean_return: [f64; 3],
 }
 
-/// Runs one deterministic episode per row and measures it.
+/// Wilson score interval of `k` successes in `n` trials at 95 %.
+pub fn wilson(k: u64, n: u64) -> [f64; 2] {
+    if n == 0 {
+        return [f64::NAN; 2];
+    }
+    let (z, nf) = (1.959964f64, n as f64);
+    let p = k as f64 / nf;
+    let den = 1.0 + z * z / nf;
+    let c = (p + z * z / (2.0 * nf)) / den;
+    let h = z / den * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt();
+    [(c - h).max(0.0), (c + h).min(1.0)]
+}
+
+/// Mean and 95 % normal interval.
+fn mean_ci(xs: &[f64]) -> (f64, [f64; 2]) {
+    let n = xs.len();
+    if n == 0 {
+        return (f64::NAN, [f64::NAN; 2]);
+    }
+    let m = xs.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (m, [f64::NAN; 2]);
+    }
+    let var = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let h = 1.959964 * (var / n as f64).sqrt();
+    (m, [m - h, m + h])
+}
+
+/// Pooled RMS of per-episode `(sum of squares, count)` and its bootstrap interval.
+fn rms_ci(parts: &[(f64, u64)]) -> (f64, [f64; 2]) {
+    let parts: Vec<(f64, u64)> = parts.iter().copied().filter(|p| p.1 > 0).collect();
+    let pooled = |it: &mut dyn Iterator<Item = (f64, u64)>| {
+        let (s, c) = it.fold((0.0, 0u64), |a, b| (a.0 + b.0, a.1 + b.1));
+        if c > 0 {
+            (s / c as f64).sqrt()
+        } else {
+            f64::NAN
+        }
+    };
+    if parts.is_empty() {
+        return (f64::NAN, [f64::NAN; 2]);
+    }
+    let est = pooled(&mut parts.iter().copied());
+    if parts.len() < 2 {
+        return (est, [f64::NAN; 2]);
+    }
+    let mut rng = rand::rngs::StdRng::seed_from_u64(0x5_40a1_u64);
+    let mut boots: Vec<f64> = (0..1000)
+        .map(|_| pooled(&mut (0..parts.len()).map(|_| parts[rng.random_range(0..parts.len())])))
+        .collect();
+    boots.sort_by(|a, b| a.total_cmp(b));
+    (est, [boots[24], boots[974]])
+}
+
+/// Pools records into the published metrics (`h`: decision interval, s).
+pub fn metrics(recs: &[EpisodeRecord], h: f32) -> EvalMetrics {
+    let n = recs.len() as u64;
+    let count = |f: &dyn Fn(&EpisodeRecord) -> bool| recs.iter().filter(|r| f(r)).count() as u64;
+    let rate = |k: u64| if n > 0 { k as f64 / n as f64 } else { f64::NAN };
+    let mut m = EvalMetrics {
+        episodes: n,
+        ..EvalMetrics::default()
+    };
+    let k = count(&|r| r.success());
+    (m.success_rate, m.success_rate_ci95) = (rate(k), wilson(k, n));
+    let k = count(&|r| r.collided());
+    (m.collision_rate, m.collision_rate_ci95) = (rate(k), wilson(k, n));
+    let k = count(&|r| r.events & event::OBSTACLE_COLLISION != 0);
+    (m.obstacle_collision_rate, m.obstacle_collision_rate_ci95) = (rate(k), wilson(k, n));
+    let k = count(&|r| r.events & event::AUV_COLLISION != 0);
+    (m.auv_collision_rate, m.auv_collision_rate_ci95) = (rate(k), wilson(k, n));
+    let k = count(&|r| r.events & event::TIME_LIMIT != 0);
+    (m.timeout_rate, m.timeout_rate_ci95) = (rate(k), wilson(k, n));
+    let k = count(&|r| r.events & event::LEFT_ARENA != 0);
+    (m.left_arena_rate, m.left_arena_rate_ci95) = (rate(k), wilson(k, n));
+    (m.formation_dist_rmse_m, m.formation_dist_rmse_m_ci95) = rms_ci(
+        &recs
+            .iter()
+            .map(|r| (r.formation.0, r.formation.2))
+            .collect::<Vec<_>>(),
+    );
+    (m.formation_angle_rmse_deg, m.formation_angle_rmse_deg_ci95) = rms_ci(
+        &recs
+            .iter()
+            .map(|r| (r.formation.1, r.formation.2))
+            .collect::<Vec<_>>(),
+    );
+    let ok: Vec<&EpisodeRecord> = recs.iter().filter(|r| r.success()).collect();
+    (m.mean_time_to_target_s, m.mean_time_to_target_s_ci95) = mean_ci(
+        &ok.iter()
+            .map(|r| (r.length as f32 * h) as f64)
+            .collect::<Vec<_>>(),
+    );
+    (m.mean_path_length_m, m.mean_path_length_m_ci95) =
+        mean_ci(&ok.iter().map(|r| r.path_m).collect::<Vec<_>>());
+    (m.mean_control_effort, m.mean_control_effort_ci95) = mean_ci(
+        &recs
+            .iter()
+            .filter(|r| r.effort.1 > 0)
+            .map(|r| r.effort.0 / r.effort.1 as f64)
+            .collect::<Vec<_>>(),
+    );
+    let mut ret_n = [0u64; 3];
+    for r in recs {
+        for &(role, x) in &r.returns {
+            m.mean_return[role] += x as f64;
+            ret_n[role] += 1;
+        }
+    }
+    for r in 0..ROLES.len() {
+        m.mean_return[r] = if ret_n[r] > 0 {
+            m.mean_return[r] / ret_n[r] as f64
+        } else {
+            f64::NAN
+        };
+    }
+    m
+}
+
+/// Runs `episodes` deterministic episodes of `cfg`'s random distribution with the learners (the
+/// end of `trainer train`).
 pub fn evaluate(
     cfg: &Config,
     agents: &[Td3],
@@ -52,92 +489,15 @@ pub fn evaluate(
     episodes: usize,
     seed: u64,
 ) -> Result<EvalMetrics, InputError> {
-    let mut m = EvalMetrics::default();
-    if episodes == 0 {
-        return Ok(m);
-    }
-    let mut ecfg = cfg.clone();
-    ecfg.seed = seed;
-    let mut env = BatchedEnv::new(&ecfg, episodes, 0)?;
-    let p = env.params().clone();
-    let nveh = p.nveh;
-    let h = cfg.env.decision_interval;
-    let mut live = vec![true; episodes];
-    let (mut se_d, mut se_a, mut count) = (0.0f64, 0.0f64, 0u64);
-    let mut ret_n = [0u64; 3];
-    for _ in 0..cfg.env.max_steps {
-        let obs = Tensor::<2>::from_data(
-            TensorData::new(env.output().obs.clone(), [episodes, p.obs_row]),
-            device,
-        );
-        let a = act_all(agents, cfg, &p, &obs)
-            .into_data()
-            .as_slice::<f32>()
-            .expect("f32")
-            .to_vec();
-        let out = env.step(&a).clone();
-        for i in 0..episodes {
-            if !live[i] {
-                continue;
-            }
-            if out.terminated[i] || out.truncated[i] {
-                live[i] = false;
-                let ev = out.events[i];
-                m.episodes += 1;
-                let obstacle = ev & event::OBSTACLE_COLLISION != 0;
-                let auv = ev & event::AUV_COLLISION != 0;
-                m.success_rate += (ev & event::REACHED != 0 && !obstacle && !auv) as u8 as f64;
-                m.collision_rate += (obstacle || auv) as u8 as f64;
-                m.obstacle_collision_rate += obstacle as u8 as f64;
-                m.auv_collision_rate += auv as u8 as f64;
-                m.timeout_rate += (ev & event::TIME_LIMIT != 0) as u8 as f64;
-                m.left_arena_rate += (ev & event::LEFT_ARENA != 0) as u8 as f64;
-                for v in 0..nveh {
-                    let r = role_of(cfg, v);
-                    m.mean_return[r] += out.episode_return[i * nveh + v] as f64;
-                    ret_n[r] += 1;
-                }
-            } else if env.rows()[i].t as f32 * h >= FORM_UP_S {
-                let row = &env.rows()[i];
-                for v in 1..nveh {
-                    let l = row.veh[p.parent[v]];
-                    let (d, lam) =
-                        formation_geometry(l[0], l[1], l[2], row.veh[v][0], row.veh[v][1]);
-                    se_d += ((d - p.desired_dist[v]) as f64).powi(2);
-                    se_a += (wrap_pi(lam - p.desired_angle[v]).to_degrees() as f64).powi(2);
-                    count += 1;
-                }
-            }
-        }
-        if live.iter().all(|l| !l) {
-            break;
-        }
-    }
-    let e = m.episodes.max(1) as f64;
-    for x in [
-        &mut m.success_rate,
-        &mut m.collision_rate,
-        &mut m.obstacle_collision_rate,
-        &mut m.auv_collision_rate,
-        &mut m.timeout_rate,
-        &mut m.left_arena_rate,
-    ] {
-        *x /= e;
-    }
-    for r in 0..ROLES.len() {
-        m.mean_return[r] /= ret_n[r].max(1) as f64;
-    }
-    m.formation_dist_rmse_m = if count > 0 {
-        (se_d / count as f64).sqrt()
-    } else {
-        f64::NAN
+    let req = Request {
+        cfg,
+        episodes,
+        seed,
+        scenario: None,
+        record: 0,
     };
-    m.formation_angle_rmse_deg = if count > 0 {
-        (se_a / count as f64).sqrt()
-    } else {
-        f64::NAN
-    };
-    Ok(m)
+    let (recs, _) = run(&req, &mut Controller::Td3(agents, device.clone()))?;
+    Ok(metrics(&recs, cfg.env.decision_interval))
 }
 
 impl std::fmt::Display for EvalMetrics {
@@ -158,5 +518,85 @@ impl std::fmt::Display for EvalMetrics {
             self.mean_return[1],
             self.mean_return[2]
         )
+    }
+}
+
+impl EvalMetrics {
+    /// A table for people: each metric with its interval.
+    pub fn table(&self) -> String {
+        let pct = |x: f64, c: [f64; 2]| {
+            format!(
+                "{:6.2} %   [{:.2}, {:.2}]",
+                100.0 * x,
+                100.0 * c[0],
+                100.0 * c[1]
+            )
+        };
+        let val = |x: f64, c: [f64; 2], u: &str| format!("{x:8.3} {u} [{:.3}, {:.3}]", c[0], c[1]);
+        let rows = [
+            ("episodes", format!("{}", self.episodes)),
+            (
+                "success_rate",
+                pct(self.success_rate, self.success_rate_ci95),
+            ),
+            (
+                "collision_rate",
+                pct(self.collision_rate, self.collision_rate_ci95),
+            ),
+            (
+                "obstacle_collision_rate",
+                pct(
+                    self.obstacle_collision_rate,
+                    self.obstacle_collision_rate_ci95,
+                ),
+            ),
+            (
+                "auv_collision_rate",
+                pct(self.auv_collision_rate, self.auv_collision_rate_ci95),
+            ),
+            (
+                "timeout_rate",
+                pct(self.timeout_rate, self.timeout_rate_ci95),
+            ),
+            (
+                "left_arena_rate",
+                pct(self.left_arena_rate, self.left_arena_rate_ci95),
+            ),
+            (
+                "formation_dist_rmse_m",
+                val(
+                    self.formation_dist_rmse_m,
+                    self.formation_dist_rmse_m_ci95,
+                    "m",
+                ),
+            ),
+            (
+                "formation_angle_rmse_deg",
+                val(
+                    self.formation_angle_rmse_deg,
+                    self.formation_angle_rmse_deg_ci95,
+                    "°",
+                ),
+            ),
+            (
+                "mean_time_to_target_s",
+                val(
+                    self.mean_time_to_target_s,
+                    self.mean_time_to_target_s_ci95,
+                    "s",
+                ),
+            ),
+            (
+                "mean_path_length_m",
+                val(self.mean_path_length_m, self.mean_path_length_m_ci95, "m"),
+            ),
+            (
+                "mean_control_effort",
+                val(self.mean_control_effort, self.mean_control_effort_ci95, " "),
+            ),
+        ];
+        rows.iter()
+            .map(|(k, v)| format!("  {k:<26} {v}\n"))
+            .collect()
     }
 }

@@ -1,4 +1,4 @@
-//! shoal: a batched simulator and (to come) GPU-batched TD3 trainer for leader–follower formations
+//! shoal: a batched simulator and GPU-batched TD3 trainer for leader–follower formations
 //! of REMUS AUVs, after Hadi, Khosravi & Sarhadi, "Adaptive formation motion planning and control of
 //! autonomous underwater vehicles using deep reinforcement learning".
 //!
@@ -16,25 +16,37 @@
 //! - [`device`]: `--device auto|gpu|software|cpu`.
 //! - [`td3`]: the TD3 learner (one per vehicle role).
 //! - [`train`]: the training loop behind `trainer train`.
-//! - [`eval`]: deterministic evaluation of trained agents.
+//! - [`eval`]: batched deterministic evaluation, metrics with confidence intervals, traces.
+//! - [`plot`]: SVG and PNG line-plot figures with no plotting dependency.
+//! - [`eval_cli`]: `trainer eval` (controller, episodes, table or JSON, figures).
+//! - [`figures`]: the paper's figures from traces and training metrics.
+//! - [`policy`]: shipped policies (safetensors actors + metadata), loading run directories.
+//! - [`scenario`]: scenario files and the paper's named scenarios.
+//! - [`baseline`]: the classical controller (LOS + PID, slot tracking, potential field).
 //! - [`tensorboard`]: scalar event files TensorBoard opens.
 //! - [`simulate`]: the open-loop single-vehicle simulator behind `trainer simulate`.
 //! - [`bench`]: environment throughput, WGSL against the CPU reference.
 //! - [`rollout`]: a batched rollout with a random policy behind `trainer rollout`.
 #![warn(missing_docs)]
 
+pub mod baseline;
 pub mod bench;
 pub mod config;
 pub mod device;
 pub mod env;
 pub mod error;
 pub mod eval;
+pub mod eval_cli;
+pub mod figures;
 pub mod geometry;
 pub mod noise;
+pub mod plot;
+pub mod policy;
 pub mod replay;
 pub mod reward;
 pub mod rng;
 pub mod rollout;
+pub mod scenario;
 pub mod simulate;
 pub mod td3;
 pub mod tensorboard;

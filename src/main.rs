@@ -112,6 +112,64 @@ enum Command {
         #[arg(long)]
         write_config: Option<PathBuf>,
     },
+    /// Measures a trained policy (or the classical baseline) over many batched episodes.
+    Eval {
+        /// Policy folder (`metadata.toml` + safetensors) or run directory; default: the shipped
+        /// policy of the approach (`policies/approach<A>`).
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        /// The classical controller instead of a learned policy.
+        #[arg(long)]
+        baseline: bool,
+        /// Obstacle-avoidance approach, 1 or 2 (picks the shipped policy).
+        #[arg(long)]
+        approach: Option<u8>,
+        /// Episodes (per scenario unless the scenario sets its own).
+        #[arg(long, default_value_t = 1000)]
+        episodes: usize,
+        /// A named scenario or group of the paper's registry (`all`, `fig9`, `fig11`, ...).
+        #[arg(long)]
+        scenario: Option<String>,
+        /// A scenario file (TOML, `[[scenario]]` tables).
+        #[arg(long)]
+        scenarios: Option<PathBuf>,
+        /// Ocean current (the config's random 0-0.3 m/s law) in every episode.
+        #[arg(long)]
+        current: bool,
+        /// Communication delay in every episode.
+        #[arg(long)]
+        delay: bool,
+        /// Navigation error in every episode.
+        #[arg(long)]
+        nav_error: bool,
+        /// Seed of the evaluation episodes.
+        #[arg(long, default_value_t = 20261212)]
+        seed: u64,
+        /// Print exactly one JSON object instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Also draw each scenario's figures (PNG and SVG) and write its trace CSV here.
+        #[arg(long)]
+        plots: Option<PathBuf>,
+    },
+    /// Copies a run's latest actors into a policy folder (safetensors + metadata.toml).
+    Export {
+        /// Run directory.
+        #[arg(long)]
+        run: PathBuf,
+        /// Policy folder to write (e.g. policies/approach1).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Draws a run's training curves (PNG and SVG) from its metrics.csv.
+    Plot {
+        /// Run directory.
+        #[arg(long)]
+        run: PathBuf,
+        /// Folder for the figures (default: the run directory).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Environment throughput: the WGSL kernels and the CPU reference at several batch sizes.
     Bench {
         /// Where the WGSL kernels run; the CPU reference (all cores) is always measured too.
@@ -231,6 +289,64 @@ fn run(cli: Cli) -> Result<(), InputError> {
             }
             let stats = shoal::rollout::run(&cfg, steps, threads)?;
             println!("{stats}");
+            Ok(())
+        }
+        Command::Eval {
+            policy,
+            baseline,
+            approach,
+            episodes,
+            scenario,
+            scenarios,
+            current,
+            delay,
+            nav_error,
+            seed,
+            json,
+            plots,
+        } => {
+            let out = shoal::eval_cli::eval_command(&shoal::eval_cli::EvalOptions {
+                policy,
+                baseline,
+                approach,
+                episodes,
+                scenario,
+                scenarios,
+                current,
+                delay,
+                nav_error,
+                seed,
+                json,
+                plots,
+            })?;
+            print!("{out}");
+            Ok(())
+        }
+        Command::Export { run, out } => {
+            let dev = burn::tensor::Device::flex();
+            let p = shoal::policy::load(&run, &dev)?;
+            shoal::policy::export(&p, &out)?;
+            println!(
+                "exported {} ({} steps, {:.0} s on {}) to {}",
+                run.display(),
+                p.meta.steps,
+                p.meta.wall_s,
+                p.meta.device,
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Plot { run, out } => {
+            let (h, rows) = shoal::figures::read_metrics(&run.join("metrics.csv"))?;
+            let dir = out.unwrap_or_else(|| run.clone());
+            std::fs::create_dir_all(&dir)
+                .map_err(|e| InputError::new(format!("{}: {e}", dir.display())))?;
+            let fig = shoal::figures::training(&h, &rows, &format!("Training: {}", run.display()));
+            let files = shoal::plot::save(&fig, &dir.join("training"))
+                .map_err(|e| InputError::new(format!("{}: cannot write: {e}", dir.display())))?;
+            for f in files {
+                println!("wrote {}", f.display());
+            }
             Ok(())
         }
         Command::Bench {

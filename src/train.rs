@@ -247,9 +247,19 @@ impl Noise {
 
 /// Deterministic actions of every vehicle, one forward pass per agent: `n × (nveh · 2)`.
 pub fn act_all(agents: &[Td3], cfg: &Config, p: &EnvParams, obs: &Tensor<2>) -> Tensor<2> {
+    act_roles(&|r, x| agents[r].act(x), cfg, p, obs)
+}
+
+/// [`act_all`] for any actors: `act(role, observations of that role) → actions`.
+pub fn act_roles(
+    act: &dyn Fn(usize, Tensor<2>) -> Tensor<2>,
+    cfg: &Config,
+    p: &EnvParams,
+    obs: &Tensor<2>,
+) -> Tensor<2> {
     let n = obs.dims()[0];
     let mut per_vehicle: Vec<Option<Tensor<2>>> = vec![None; p.nveh];
-    for (r, agent) in agents.iter().enumerate() {
+    for r in 0..ROLES.len() {
         let vs: Vec<usize> = (0..p.nveh).filter(|v| role_of(cfg, *v) == r).collect();
         if vs.is_empty() {
             continue;
@@ -263,7 +273,7 @@ pub fn act_all(agents: &[Td3], cfg: &Config, p: &EnvParams, obs: &Tensor<2>) -> 
                 .collect(),
             0,
         );
-        let a = agent.act(x);
+        let a = act(r, x);
         for (i, v) in vs.iter().enumerate() {
             per_vehicle[*v] = Some(a.clone().slice([i * n..(i + 1) * n, 0..2]));
         }
@@ -649,6 +659,21 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         serde_json::to_string_pretty(&eval).expect("json"),
     )
     .map_err(|e| io(e, &run_dir.join("eval.json")))?;
+    // Wall time and device for `trainer export` (a resumed run adds to the earlier total).
+    let summary_path = run_dir.join("summary.json");
+    let earlier = std::fs::read_to_string(&summary_path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .filter(|_| opts.resume.is_some())
+        .and_then(|v| v["wall_s"].as_f64())
+        .unwrap_or(0.0);
+    let summary = serde_json::json!({
+        "steps": start_step,
+        "wall_s": earlier + started.elapsed().as_secs_f64(),
+        "device": device_name,
+        "envs": n,
+    });
+    std::fs::write(&summary_path, summary.to_string()).map_err(|e| io(e, &summary_path))?;
     Ok(TrainSummary {
         run_dir,
         steps: start_step,

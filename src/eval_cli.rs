@@ -1,0 +1,250 @@
+//! `trainer eval`: picks the controller (a policy folder, a run directory, the shipped policy of
+//! the approach, or `--baseline`), the episodes (the config's random distribution or scenarios),
+//! runs them batched, and reports the metrics as a table or one JSON object; `--plots` also draws
+//! each scenario's figures.
+
+use std::path::PathBuf;
+
+use burn::tensor::Device;
+
+use crate::config::Config;
+use crate::error::InputError;
+use crate::eval::{Controller, EvalMetrics, Request, Trace, metrics, run};
+use crate::figures::write_scenario;
+use crate::policy::{Policy, load, shipped_dir};
+use crate::scenario::{self, Scenario};
+
+/// Flags of `trainer eval`.
+#[derive(Clone, Debug, Default)]
+pub struct EvalOptions {
+    /// `--policy DIR`.
+    pub policy: Option<PathBuf>,
+    /// `--baseline`.
+    pub baseline: bool,
+    /// `--approach`.
+    pub approach: Option<u8>,
+    /// `--episodes`.
+    pub episodes: usize,
+    /// `--scenario NAME|GROUP`.
+    pub scenario: Option<String>,
+    /// `--scenarios FILE`.
+    pub scenarios: Option<PathBuf>,
+    /// `--current`, `--delay`, `--nav-error`.
+    pub current: bool,
+    /// `--delay`.
+    pub delay: bool,
+    /// `--nav-error`.
+    pub nav_error: bool,
+    /// `--seed`.
+    pub seed: u64,
+    /// `--json`.
+    pub json: bool,
+    /// `--plots DIR`.
+    pub plots: Option<PathBuf>,
+}
+
+/// Runs `trainer eval`; returns what goes to stdout.
+pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
+    let device = Device::flex();
+    // The controller and the configuration its episodes run under.
+    let policy: Option<Policy> = match (&o.policy, o.baseline) {
+        (Some(_), true) => {
+            return Err(InputError::new("--policy and --baseline: give one of them"));
+        }
+        (Some(dir), false) => Some(load(dir, &device)?),
+        (None, false) => {
+            let dir = shipped_dir(o.approach.unwrap_or(1));
+            if !dir.join("metadata.toml").exists() {
+                return Err(InputError::new(format!(
+                    "{}: no shipped policy for approach {} (train one, or give --policy DIR or --baseline)",
+                    dir.display(),
+                    o.approach.unwrap_or(1)
+                )));
+            }
+            Some(load(&dir, &device)?)
+        }
+        (None, true) => None,
+    };
+    let mut cfg = match &policy {
+        Some(p) => {
+            if let Some(a) = o.approach.filter(|a| *a != p.meta.config.approach) {
+                return Err(InputError::new(format!(
+                    "--approach {a}: the policy in {} was trained for approach {}",
+                    p.dir.display(),
+                    p.meta.config.approach
+                )));
+            }
+            p.meta.config.clone()
+        }
+        None => {
+            // The baseline runs the episodes the shipped policy of the approach is measured on.
+            let a = o.approach.unwrap_or(1);
+            match load(&shipped_dir(a), &device) {
+                Ok(p) => p.meta.config,
+                Err(_) => {
+                    let mut c = Config::embedded();
+                    c.approach = a;
+                    c
+                }
+            }
+        }
+    };
+    if !(1..=1_000_000).contains(&o.episodes) {
+        return Err(InputError::new(format!(
+            "--episodes: must be in [1, 1000000] (got {})",
+            o.episodes
+        )));
+    }
+    cfg.current.enabled |= o.current;
+    cfg.delay.enabled |= o.delay;
+    cfg.nav_error.enabled |= o.nav_error;
+    let scenarios: Vec<Scenario> = match (&o.scenario, &o.scenarios) {
+        (Some(_), Some(_)) => {
+            return Err(InputError::new(
+                "--scenario and --scenarios: give one of them",
+            ));
+        }
+        (Some(name), None) => scenario::named(name)?,
+        (None, Some(file)) => {
+            let list = scenario::read(file)?;
+            for s in &list {
+                s.config(&cfg, &file.display().to_string())?;
+            }
+            list
+        }
+        (None, None) => Vec::new(),
+    };
+    let mut ctl = match &policy {
+        Some(p) => Controller::Policy(p, device.clone()),
+        None => Controller::Baseline,
+    };
+    let record = o.plots.is_some() as usize;
+    let mut all = Vec::new();
+    let mut per: Vec<(String, EvalMetrics)> = Vec::new();
+    let mut files = Vec::new();
+    if scenarios.is_empty() {
+        let req = Request {
+            cfg: &cfg,
+            episodes: o.episodes,
+            seed: o.seed,
+            scenario: None,
+            record,
+        };
+        let (recs, traces) = run(&req, &mut ctl)?;
+        all.extend(recs);
+        if let (Some(dir), Some(tr)) = (&o.plots, traces.first()) {
+            files.extend(write_scenario(
+                dir,
+                tr,
+                None,
+                "random episode",
+                cfg.nav_error.enabled,
+            )?);
+        }
+    }
+    for s in &scenarios {
+        let scfg = s.config(&cfg, "scenario")?;
+        let req = Request {
+            cfg: &cfg,
+            episodes: s.episodes_or(o.episodes, &cfg),
+            seed: o.seed,
+            scenario: Some(s),
+            record,
+        };
+        let (recs, traces) = run(&req, &mut ctl)?;
+        per.push((s.name.clone(), metrics(&recs, scfg.env.decision_interval)));
+        all.extend(recs);
+        if let (Some(dir), Some(tr)) = (&o.plots, traces.first()) {
+            let disturbed = s.disturbed(&cfg);
+            let nominal: Option<Trace> = if disturbed {
+                let mut n = s.clone();
+                n.current = None;
+                n.delay = false;
+                n.nav_error = false;
+                let mut ncfg = cfg.clone();
+                ncfg.current.enabled = false;
+                ncfg.delay.enabled = false;
+                ncfg.nav_error.enabled = false;
+                let req = Request {
+                    cfg: &ncfg,
+                    episodes: 1,
+                    seed: o.seed,
+                    scenario: Some(&n),
+                    record: 1,
+                };
+                run(&req, &mut ctl)?.1.into_iter().next()
+            } else {
+                None
+            };
+            files.extend(write_scenario(
+                dir,
+                tr,
+                nominal.as_ref(),
+                &s.description,
+                scfg.nav_error.enabled,
+            )?);
+        }
+    }
+    let total = metrics(&all, cfg.env.decision_interval);
+    let controller = match &policy {
+        Some(p) => format!("learned ({})", p.dir.display()),
+        None => "baseline (LOS + PID leader, slot tracking, potential field)".into(),
+    };
+    let mut out = String::new();
+    if o.json {
+        let mut obj = serde_json::to_value(&total).expect("metrics serialise");
+        let m = obj.as_object_mut().expect("object");
+        m.insert("controller".into(), controller.into());
+        m.insert("approach".into(), cfg.approach.into());
+        m.insert("seed".into(), o.seed.into());
+        m.insert(
+            "disturbances".into(),
+            serde_json::json!({
+                "current": cfg.current.enabled,
+                "delay": cfg.delay.enabled,
+                "nav_error": cfg.nav_error.enabled,
+            }),
+        );
+        if !per.is_empty() {
+            let mut s = serde_json::Map::new();
+            for (name, mm) in &per {
+                s.insert(
+                    name.clone(),
+                    serde_json::to_value(mm).expect("metrics serialise"),
+                );
+            }
+            m.insert("scenarios".into(), s.into());
+        }
+        out.push_str(&obj.to_string());
+        out.push('\n');
+        for f in &files {
+            eprintln!("wrote {}", f.display());
+        }
+    } else {
+        out.push_str(&format!(
+            "eval: {controller} | approach {} | current {} | delay {} | nav error {}\n",
+            cfg.approach, cfg.current.enabled, cfg.delay.enabled, cfg.nav_error.enabled
+        ));
+        for (name, mm) in &per {
+            out.push_str(&format!(
+                "  {name:<16} {:>5} episodes | success {:5.1}% | collision {:5.1}% | timeout {:5.1}% | formation RMS {:.2} m, {:.1} deg\n",
+                mm.episodes,
+                100.0 * mm.success_rate,
+                100.0 * mm.collision_rate,
+                100.0 * mm.timeout_rate,
+                mm.formation_dist_rmse_m,
+                mm.formation_angle_rmse_deg
+            ));
+        }
+        out.push_str(if per.is_empty() {
+            "all episodes:\n"
+        } else {
+            "pooled over the scenarios:\n"
+        });
+        out.push_str(&total.table());
+        for f in &files {
+            out.push_str(&format!("wrote {}\n", f.display()));
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,215 @@
+//! Trained policies as they ship: the three actors (`leader`, `left`, `right`) as safetensors
+//! files plus `metadata.toml` (the run's full config, training steps, wall time, device, seed), so
+//! `trainer eval` works from a clone with no training. [`load`] also reads a run directory (its
+//! latest checkpoint and `config.toml`), so a run can be evaluated before it is exported.
+
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use burn::tensor::{Device, Tensor};
+use serde::{Deserialize, Serialize};
+
+use crate::config::Config;
+use crate::env::obs_dim;
+use crate::error::InputError;
+use crate::td3::Mlp;
+use crate::train::{ROLES, role_of};
+
+/// What `metadata.toml` records about a shipped policy.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyMeta {
+    /// Batched environment steps trained.
+    pub steps: u64,
+    /// Training wall time, s (0 when the run did not record it).
+    pub wall_s: f64,
+    /// Where it trained.
+    pub device: String,
+    /// Run seed.
+    pub seed: u64,
+    /// The run directory it was exported from.
+    pub source: String,
+    /// The run's full configuration (observation, approach, formation, rewards, learner).
+    pub config: Config,
+}
+
+/// The three deterministic actors of one approach, ready to act.
+pub struct Policy {
+    /// Leader, left-follower and right-follower actors (online networks, no autodiff).
+    pub actors: Vec<Mlp>,
+    /// How they were trained.
+    pub meta: PolicyMeta,
+    /// The folder they came from.
+    pub dir: PathBuf,
+}
+
+impl Policy {
+    /// Deterministic actions `tanh(μ(s))` of role `r` for a batch of its observations.
+    pub fn act(&self, r: usize, obs: Tensor<2>) -> Tensor<2> {
+        self.actors[r].forward(obs).tanh()
+    }
+}
+
+/// The folder of the policy shipped for `approach` (`policies/approach<A>` beside the binary's
+/// source tree, else under the working directory).
+pub fn shipped_dir(approach: u8) -> PathBuf {
+    let rel = PathBuf::from(format!("policies/approach{approach}"));
+    let in_tree = Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel);
+    if in_tree.exists() { in_tree } else { rel }
+}
+
+/// The observation widths of the three roles under `cfg` (left and right share a width).
+pub fn role_dims(cfg: &Config) -> [usize; 3] {
+    let mut d = [obs_dim(cfg, 0), 0, 0];
+    for v in 1..cfg.num_vehicles() {
+        d[role_of(cfg, v)] = obs_dim(cfg, v);
+    }
+    for r in 1..3 {
+        if d[r] == 0 {
+            d[r] = d[3 - r].max(1);
+        }
+    }
+    d
+}
+
+/// Loads a shipped policy folder (`metadata.toml` + `<role>.safetensors`) or a run directory
+/// (`config.toml` + `checkpoints/latest`).
+pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
+    let meta_path = dir.join("metadata.toml");
+    let (meta, files): (PolicyMeta, Vec<PathBuf>) = if meta_path.exists() {
+        let text = std::fs::read_to_string(&meta_path)
+            .map_err(|e| InputError::new(format!("{}: {e}", meta_path.display())))?;
+        let meta: PolicyMeta = toml::from_str(&text).map_err(|e| {
+            InputError::new(format!(
+                "{}: {}",
+                meta_path.display(),
+                e.message().lines().next().unwrap_or("invalid TOML")
+            ))
+        })?;
+        meta.config.validate().map_err(|(k, m)| {
+            InputError::new(format!("{}: key `config.{k}`: {m}", meta_path.display()))
+        })?;
+        let files = ROLES
+            .iter()
+            .map(|r| dir.join(format!("{r}.safetensors")))
+            .collect();
+        (meta, files)
+    } else if dir.join("checkpoints").join("latest").exists() {
+        let cfg = Config::from_file(&dir.join("config.toml"))?;
+        let latest = dir.join("checkpoints").join("latest");
+        let name = std::fs::read_to_string(&latest)
+            .map_err(|e| InputError::new(format!("{}: {e}", latest.display())))?;
+        let ck = dir.join("checkpoints").join(name.trim());
+        let steps = std::fs::read_to_string(ck.join("step"))
+            .ok()
+            .and_then(|s| s.trim().parse().ok())
+            .unwrap_or(0);
+        let summary = read_summary(dir);
+        let meta = PolicyMeta {
+            steps,
+            wall_s: summary.as_ref().map_or(0.0, |s| s.0),
+            device: summary.map_or_else(|| "unknown".into(), |s| s.1),
+            seed: cfg.seed,
+            source: dir.display().to_string(),
+            config: cfg,
+        };
+        let files = ROLES.iter().map(|r| ck.join(r).join("actor.bpk")).collect();
+        (meta, files)
+    } else {
+        return Err(InputError::new(format!(
+            "--policy {}: not a policy folder (no metadata.toml) nor a run directory (no checkpoints/latest)",
+            dir.display()
+        )));
+    };
+    let dims = role_dims(&meta.config);
+    let mut actors = Vec::new();
+    for (r, file) in files.iter().enumerate() {
+        if !file.exists() {
+            return Err(InputError::new(format!(
+                "{}: missing (the {} actor)",
+                file.display(),
+                ROLES[r]
+            )));
+        }
+        let net = Mlp::new(dims[r], 2, meta.config.train.td3.hidden, device);
+        let net = if file.extension().is_some_and(|e| e == "bpk") {
+            net.try_load_file(file)
+                .map_err(|e| InputError::new(format!("{}: {e}", file.display())))?
+        } else {
+            let mut net = net;
+            let mut store = SafetensorsStore::from_file(file.clone());
+            let res = net
+                .load_from(&mut store)
+                .map_err(|e| InputError::new(format!("{}: {e}", file.display())))?;
+            if !res.missing.is_empty() || !res.errors.is_empty() {
+                return Err(InputError::new(format!(
+                    "{}: does not match a {}→{:?}→2 actor (missing {:?}, errors {:?})",
+                    file.display(),
+                    dims[r],
+                    meta.config.train.td3.hidden,
+                    res.missing,
+                    res.errors
+                )));
+            }
+            net
+        };
+        actors.push(net);
+    }
+    Ok(Policy {
+        actors,
+        meta,
+        dir: dir.to_path_buf(),
+    })
+}
+
+/// `(wall_s, device)` from a run's `summary.json`, when training wrote one.
+fn read_summary(run: &Path) -> Option<(f64, String)> {
+    let text = std::fs::read_to_string(run.join("summary.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    Some((v["wall_s"].as_f64()?, v["device"].as_str()?.to_string()))
+}
+
+/// Writes `policy` into `out` (`<role>.safetensors` + `metadata.toml`), each file through a
+/// temporary name; an existing folder's files are replaced only once all new ones are written.
+pub fn export(policy: &Policy, out: &Path) -> Result<(), InputError> {
+    let err = |p: &Path, e: String| InputError::new(format!("{}: cannot write: {e}", p.display()));
+    std::fs::create_dir_all(out).map_err(|e| err(out, e.to_string()))?;
+    let mut staged = Vec::new();
+    for (r, actor) in policy.actors.iter().enumerate() {
+        let fin = out.join(format!("{}.safetensors", ROLES[r]));
+        let tmp = out.join(format!(".{}.safetensors.tmp", ROLES[r]));
+        let mut store = SafetensorsStore::from_file(tmp.clone())
+            .metadata("role", ROLES[r])
+            .overwrite(true);
+        actor
+            .save_into(&mut store)
+            .map_err(|e| err(&tmp, e.to_string()))?;
+        staged.push((tmp, fin));
+    }
+    let meta_fin = out.join("metadata.toml");
+    let meta_tmp = out.join(".metadata.toml.tmp");
+    let text = format!(
+        "# A trained shoal policy: `trainer eval --policy {}`.\n{}",
+        out.display(),
+        toml::to_string(&policy.meta).expect("metadata serialises")
+    );
+    std::fs::write(&meta_tmp, text).map_err(|e| err(&meta_tmp, e.to_string()))?;
+    staged.push((meta_tmp, meta_fin));
+    for (tmp, fin) in staged {
+        std::fs::rename(&tmp, &fin).map_err(|e| err(&fin, e.to_string()))?;
+    }
+    Ok(())
+}
+
+/// The actor forward pass on raw slices of a role's observations (for controllers outside burn).
+pub fn act_host(policy: &Policy, r: usize, obs: Vec<f32>, dim: usize, device: &Device) -> Vec<f32> {
+    let n = obs.len() / dim.max(1);
+    let t = Tensor::<2>::from_data(burn::tensor::TensorData::new(obs, [n, dim]), device);
+    policy
+        .act(r, t)
+        .into_data()
+        .as_slice::<f32>()
+        .expect("f32")
+        .to_vec()
+}
