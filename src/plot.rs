@@ -246,9 +246,38 @@ fn draw_panel(c: &mut dyn Canvas, p: &Panel, ox: f64, oy: f64) {
         seen
     };
     if !items.is_empty() {
-        let w = 40.0 + 7.2 * items.iter().map(|s| s.label.len()).max().unwrap_or(0) as f64;
+        let w = 44.0 + 12.0 * items.iter().map(|s| s.label.len()).max().unwrap_or(0) as f64;
         let h = 8.0 + 18.0 * items.len() as f64;
-        let (lx, ly) = (x0 + plot_w - w - 6.0, y0 + 6.0);
+        // The corner that hides the fewest data points.
+        let corners = [
+            (x0 + plot_w - w - 6.0, y0 + 6.0),
+            (x0 + 6.0, y0 + 6.0),
+            (x0 + plot_w - w - 6.0, y0 + plot_h - h - 6.0),
+            (x0 + 6.0, y0 + plot_h - h - 6.0),
+        ];
+        let hidden = |(lx, ly): (f64, f64)| {
+            p.series
+                .iter()
+                .flat_map(|s| s.pts.iter())
+                .filter(|(a, b)| {
+                    let (px, py) = (fx(*a), fy(*b));
+                    px >= lx && px <= lx + w && py >= ly && py <= ly + h
+                })
+                .count()
+                + p.markers
+                    .iter()
+                    .filter(|m| {
+                        let (px, py) = (fx(m.x), fy(m.y));
+                        px >= lx - 10.0 && px <= lx + w && py >= ly - 10.0 && py <= ly + h + 10.0
+                    })
+                    .count()
+                    * 1000
+        };
+        let (lx, ly) = corners
+            .iter()
+            .copied()
+            .min_by_key(|c| hidden(*c))
+            .expect("four corners");
         c.rect([lx, ly, w, h], Some(WHITE), Some(GREY));
         for (k, s) in items.iter().enumerate() {
             let yy = ly + 13.0 + 18.0 * k as f64;

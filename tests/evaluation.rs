@@ -1,0 +1,409 @@
+//! `trainer eval` and what it stands on: metric definitions and intervals, scenario files and the
+//! paper's registry (bad and impossible scenarios are one-line errors), the classical baseline
+//! flying real episodes, policies surviving export and load bit for bit, the five-vehicle tree on
+//! three-role policies, and figures that are valid PNG and SVG with labelled axes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use burn::tensor::{Device, Tensor, TensorData};
+use shoal::config::Config;
+use shoal::env::event;
+use shoal::eval::{Controller, EpisodeRecord, Request, metrics, run, wilson};
+use shoal::policy::{Policy, PolicyMeta, export, load, role_dims};
+use shoal::scenario::{self, Scenario};
+use shoal::td3::{Mlp, Td3Config};
+
+fn trainer(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(args)
+        .output()
+        .expect("run trainer")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn assert_input_error(o: &Output, must_contain: &[&str]) {
+    assert_eq!(o.status.code(), Some(2), "exit code; stderr: {}", stderr(o));
+    let err = stderr(o);
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    for s in must_contain {
+        assert!(err.contains(s), "`{s}` missing from: {err}");
+    }
+}
+
+fn temp(tag: &str) -> PathBuf {
+    let p = std::env::temp_dir().join(format!("shoal-eval-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&p);
+    std::fs::create_dir_all(&p).unwrap();
+    p
+}
+
+fn rec(events: u32, length: u32, path: f64, form: (f64, f64, u64)) -> EpisodeRecord {
+    EpisodeRecord {
+        events,
+        length,
+        returns: vec![(0, -1.0), (1, -2.0), (2, -3.0)],
+        path_m: path,
+        effort: (2.0, 4),
+        formation: form,
+    }
+}
+
+#[test]
+fn metrics_follow_their_documented_definitions() {
+    let recs = vec![
+        rec(event::REACHED, 200, 100.0, (4.0, 4.0, 4)),
+        rec(event::REACHED, 400, 300.0, (0.0, 0.0, 4)),
+        // Reached, but a follower hit an obstacle on the way: not a success.
+        rec(
+            event::REACHED | event::OBSTACLE_COLLISION,
+            100,
+            50.0,
+            (0.0, 0.0, 0),
+        ),
+        rec(event::AUV_COLLISION, 50, 20.0, (0.0, 0.0, 0)),
+        rec(event::TIME_LIMIT, 800, 400.0, (0.0, 0.0, 0)),
+    ];
+    let m = metrics(&recs, 0.5);
+    assert_eq!(m.episodes, 5);
+    assert!((m.success_rate - 0.4).abs() < 1e-12);
+    assert!((m.collision_rate - 0.4).abs() < 1e-12);
+    assert!((m.obstacle_collision_rate - 0.2).abs() < 1e-12);
+    assert!((m.auv_collision_rate - 0.2).abs() < 1e-12);
+    assert!((m.timeout_rate - 0.2).abs() < 1e-12);
+    // Time and path over successful episodes only: (100 + 200) s / 2, (100 + 300) m / 2.
+    assert!((m.mean_time_to_target_s - 150.0).abs() < 1e-9);
+    assert!((m.mean_path_length_m - 200.0).abs() < 1e-9);
+    // Pooled RMS over the 8 post-form-up decisions: sqrt(4 / 8) m.
+    assert!((m.formation_dist_rmse_m - 0.5f64.sqrt()).abs() < 1e-9);
+    assert!((m.mean_control_effort - 0.5).abs() < 1e-12);
+    assert_eq!(m.mean_return, [-1.0, -2.0, -3.0]);
+    for (lo, hi, x) in [
+        (
+            m.success_rate_ci95[0],
+            m.success_rate_ci95[1],
+            m.success_rate,
+        ),
+        (
+            m.formation_dist_rmse_m_ci95[0],
+            m.formation_dist_rmse_m_ci95[1],
+            m.formation_dist_rmse_m,
+        ),
+    ] {
+        assert!(lo <= x && x <= hi, "{lo} <= {x} <= {hi}");
+    }
+}
+
+#[test]
+fn wilson_intervals_cover_the_rate_and_shrink_with_episodes() {
+    let a = wilson(0, 20);
+    assert_eq!(a[0], 0.0);
+    assert!(a[1] > 0.1 && a[1] < 0.2, "{a:?}");
+    let small = wilson(50, 100);
+    let big = wilson(5000, 10000);
+    assert!(small[0] < 0.5 && small[1] > 0.5);
+    assert!(big[1] - big[0] < 0.2 * (small[1] - small[0]));
+    // Known value: 95 % Wilson interval of 8/10 is [0.490, 0.943].
+    let w = wilson(8, 10);
+    assert!(
+        (w[0] - 0.4902).abs() < 1e-3 && (w[1] - 0.9433).abs() < 1e-3,
+        "{w:?}"
+    );
+}
+
+#[test]
+fn the_registry_reproduces_the_papers_figures_and_every_scenario_is_possible() {
+    let reg = scenario::registry();
+    let base = Config::default();
+    for s in &reg {
+        s.config(&base, "registry")
+            .unwrap_or_else(|e| panic!("{}: {e}", s.name));
+    }
+    for (group, n) in [
+        ("fig9", 2),
+        ("fig10", 2),
+        ("fig11", 4),
+        ("fig15", 2),
+        ("fig17", 2),
+        ("fig19", 1),
+        ("five_vehicles", 2),
+    ] {
+        assert_eq!(scenario::named(group).unwrap().len(), n, "{group}");
+    }
+    // Fig 11's scenario 4: two obstacles closer together than the formation is wide.
+    let s4 = &scenario::named("obstacles_4").unwrap()[0];
+    let (a, b) = (s4.obstacles[0], s4.obstacles[1]);
+    let gap = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() - a[2] - b[2];
+    let width = 2.0 * 25.0 * (150f32.to_radians()).sin();
+    assert!(gap < width, "gap {gap} m, formation {width} m");
+    let e = scenario::named("fig99").unwrap_err().to_string();
+    assert!(e.contains("fig11") && e.contains("free_q1"), "{e}");
+}
+
+#[test]
+fn scenario_files_reject_unknown_keys_and_impossible_scenes() {
+    let dir = temp("scen");
+    let w = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let typo = w(
+        "typo.toml",
+        "[[scenario]]\nname = \"a\"\ntarget = [250.0, 450.0]\nobstacle = [[1.0, 2.0, 3.0]]\n",
+    );
+    let o = trainer(&["eval", "--baseline", "--scenarios", &typo]);
+    assert_input_error(&o, &["typo.toml", "obstacle", "unknown field"]);
+    let on_start = w(
+        "on_start.toml",
+        "[[scenario]]\nname = \"blocked\"\ntarget = [250.0, 450.0]\nobstacles = [[250.0, 255.0, 8.0]]\n",
+    );
+    let o = trainer(&["eval", "--baseline", "--scenarios", &on_start]);
+    assert_input_error(&o, &["on_start.toml", "blocked", "obstacles[0]", "leader"]);
+    let outside = w(
+        "outside.toml",
+        "[[scenario]]\nname = \"far\"\ntarget = [250.0, 650.0]\n",
+    );
+    let o = trainer(&["eval", "--baseline", "--scenarios", &outside]);
+    assert_input_error(&o, &["outside.toml", "far", "target", "outside"]);
+    let o = trainer(&["eval", "--baseline", "--scenario", "nope"]);
+    assert_input_error(&o, &["--scenario nope", "fig11"]);
+    let o = trainer(&["eval", "--policy", dir.to_str().unwrap()]);
+    assert_input_error(&o, &["not a policy folder"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn baseline_flies_obstacle_free_scenarios_to_the_target_in_formation() {
+    let cfg = Config::default();
+    for name in ["free_q1", "free_q2", "obstacles_2"] {
+        let s = &scenario::named(name).unwrap()[0];
+        let req = Request {
+            cfg: &cfg,
+            episodes: 1,
+            seed: 1,
+            scenario: Some(s),
+            record: 1,
+        };
+        let (recs, traces) = run(&req, &mut Controller::Baseline).unwrap();
+        let m = metrics(&recs, 0.5);
+        assert_eq!(m.success_rate, 1.0, "{name}: events {:#x}", recs[0].events);
+        assert!(m.formation_dist_rmse_m < 3.0, "{name}: {m}");
+        // The trace starts where the scenario says and ends near the target.
+        let tr = &traces[0];
+        assert_eq!(tr.veh[0][0][0], 250.0);
+        let last = tr.veh.last().unwrap()[0];
+        let d = ((last[0] - s.target[0]).powi(2) + (last[1] - s.target[1]).powi(2)).sqrt();
+        assert!(d < 6.0, "{name}: ended {d} m from the target");
+    }
+}
+
+#[test]
+fn baseline_beats_doing_nothing_on_random_episodes() {
+    // Random targets on the arena edge, six obstacles, two on the path (the training distribution).
+    let cfg = Config::default();
+    let req = Request {
+        cfg: &cfg,
+        episodes: 256,
+        seed: 7,
+        scenario: None,
+        record: 0,
+    };
+    let (recs, _) = run(&req, &mut Controller::Baseline).unwrap();
+    let m = metrics(&recs, 0.5);
+    assert!(m.success_rate > 0.6, "{m}");
+    assert!(m.obstacle_collision_rate < 0.1, "{m}");
+}
+
+fn random_policy(cfg: &Config, device: &Device) -> Policy {
+    let dims = role_dims(cfg);
+    Policy {
+        actors: dims
+            .iter()
+            .map(|d| Mlp::new(*d, 2, cfg.train.td3.hidden, device))
+            .collect(),
+        meta: PolicyMeta {
+            steps: 7,
+            wall_s: 1.5,
+            device: "test".into(),
+            seed: 3,
+            source: "tests/evaluation.rs".into(),
+            config: cfg.clone(),
+        },
+        dir: PathBuf::from("memory"),
+    }
+}
+
+#[test]
+fn exported_policies_load_back_and_act_identically() {
+    let device = Device::flex();
+    let mut cfg = Config::default();
+    cfg.train.td3 = Td3Config {
+        hidden: [32, 16],
+        ..Td3Config::default()
+    };
+    let p = random_policy(&cfg, &device);
+    let dir = temp("export");
+    export(&p, &dir).unwrap();
+    for f in [
+        "leader.safetensors",
+        "left.safetensors",
+        "right.safetensors",
+        "metadata.toml",
+    ] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let q = load(&dir, &device).unwrap();
+    assert_eq!(q.meta, p.meta);
+    let dims = role_dims(&cfg);
+    for r in 0..3 {
+        let x: Vec<f32> = (0..5 * dims[r]).map(|i| (i as f32 * 0.37).sin()).collect();
+        let t = || Tensor::<2>::from_data(TensorData::new(x.clone(), [5, dims[r]]), &device);
+        let a = p.act(r, t()).into_data().try_to_vec::<f32>().unwrap();
+        let b = q.act(r, t()).into_data().try_to_vec::<f32>().unwrap();
+        assert_eq!(a, b, "role {r}");
+    }
+    // A truncated actor file is one clear error naming it.
+    std::fs::write(dir.join("left.safetensors"), b"not a safetensors file").unwrap();
+    let e = load(&dir, &device).err().expect("must fail").to_string();
+    assert!(e.contains("left.safetensors"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn five_vehicles_fly_on_the_three_role_policies() {
+    let device = Device::flex();
+    let cfg = Config::default();
+    let p = random_policy(&cfg, &device);
+    let s = &scenario::named("five_free").unwrap()[0];
+    let req = Request {
+        cfg: &cfg,
+        episodes: 2,
+        seed: 1,
+        scenario: Some(s),
+        record: 1,
+    };
+    let (recs, traces) = run(&req, &mut Controller::Policy(&p, device)).unwrap();
+    let roles: Vec<usize> = recs[0].returns.iter().map(|r| r.0).collect();
+    assert_eq!(
+        roles,
+        vec![0, 1, 2, 1, 2],
+        "F3 uses the left policy, F4 the right"
+    );
+    assert_eq!(traces[0].veh[0].len(), 5);
+    assert_eq!(traces[0].formation_error[0].len(), 4);
+}
+
+#[test]
+fn eval_json_is_one_object_with_the_documented_names() {
+    let o = trainer(&["eval", "--baseline", "--episodes", "32", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(out.trim_end().lines().count(), 1, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for k in [
+        "success_rate",
+        "collision_rate",
+        "obstacle_collision_rate",
+        "auv_collision_rate",
+        "timeout_rate",
+        "formation_dist_rmse_m",
+        "formation_angle_rmse_deg",
+        "mean_time_to_target_s",
+        "mean_path_length_m",
+        "mean_control_effort",
+        "episodes",
+        "success_rate_ci95",
+    ] {
+        assert!(v.get(k).is_some(), "{k} missing: {out}");
+    }
+    assert_eq!(v["episodes"], 32);
+}
+
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let be = |i: usize| u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap());
+    (be(16), be(20))
+}
+
+/// Every chunk's CRC, and the image data inflating to `h` filtered rows of `w` RGB pixels.
+fn check_png(bytes: &[u8]) -> Vec<u8> {
+    let (w, h) = png_size(bytes);
+    let mut i = 8;
+    let mut idat = Vec::new();
+    while i < bytes.len() {
+        let len = u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap()) as usize;
+        let body = &bytes[i + 4..i + 8 + len];
+        let crc = u32::from_be_bytes(bytes[i + 8 + len..i + 12 + len].try_into().unwrap());
+        assert_eq!(shoal::plot::crc32(body), crc, "chunk CRC");
+        if &body[..4] == b"IDAT" {
+            idat.extend_from_slice(&body[4..]);
+        }
+        i += 12 + len;
+    }
+    let raw = miniz_oxide::inflate::decompress_to_vec_zlib(&idat).expect("zlib");
+    assert_eq!(raw.len(), (h * (1 + 3 * w)) as usize);
+    raw
+}
+
+#[test]
+fn eval_plots_write_labelled_png_and_svg_figures() {
+    let dir = temp("plots");
+    let o = trainer(&[
+        "eval",
+        "--baseline",
+        "--scenario",
+        "delay_nav",
+        "--episodes",
+        "4",
+        "--plots",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for kind in ["trajectory", "states", "nav_error"] {
+        let stem: &Path = &dir.join(format!("delay_nav_baseline_{kind}"));
+        let png = std::fs::read(stem.with_extension("png")).unwrap();
+        let raw = check_png(&png);
+        let dark = raw.iter().filter(|b| **b < 100).count();
+        assert!(dark > 1000, "{kind}: the image is nearly blank");
+        let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+        for label in [">L", ">F1", ">F2", "time, s"] {
+            assert!(svg.contains(label), "{kind}: `{label}` missing");
+        }
+    }
+    let svg = std::fs::read_to_string(dir.join("delay_nav_baseline_trajectory.svg")).unwrap();
+    assert!(
+        svg.contains("x (east), m") && svg.contains("stroke-dasharray"),
+        "nominal dashed"
+    );
+    let csv = std::fs::read_to_string(dir.join("delay_nav_baseline_trace.csv")).unwrap();
+    assert!(csv.starts_with("t,L_x,L_y"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn scenario_poses_every_row_and_keeps_its_obstacles() {
+    let cfg = Config::default();
+    let s = Scenario {
+        leader: Some([100.0, 100.0, 0.0]),
+        obstacles: vec![[200.0, 100.0, 10.0]],
+        ..scenario::named("free_q1").unwrap()[0].clone()
+    };
+    let scfg = s.config(&cfg, "test").unwrap();
+    let mut env = shoal::env::BatchedEnv::new(&scfg, 3, 1).unwrap();
+    s.apply(&mut env);
+    for row in env.rows() {
+        assert_eq!(row.veh[0][..3], [100.0, 100.0, 0.0]);
+        // Followers at their slots: 25 m at ±150° from the leader's heading.
+        let f1 = row.veh[1];
+        let d = ((f1[0] - 100.0).powi(2) + (f1[1] - 100.0).powi(2)).sqrt();
+        assert!((d - 25.0).abs() < 1e-3 && f1[1] > 100.0, "F1 {f1:?}");
+        assert_eq!(row.obstacles, vec![[200.0, 100.0, 10.0]]);
+        assert_eq!(row.target, s.target);
+    }
+}
