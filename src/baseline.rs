@@ -13,7 +13,8 @@
 //! Information: what the learned controllers get — own measured pose (navigation error included),
 //! the parent's delayed message, and sonar (true relative positions of obstacles within range).
 //! In approach 2 only the leader senses, and it inflates obstacles by the formation's half-width.
-//! Gains are in [`Gains`] (defaults tuned by hand on the obstacle-free and Fig 11 scenarios).
+//! Gains are in [`Gains`]; the defaults were picked by a small sweep on 1 000 random episodes of
+//! the default config (docs/RESULTS.md).
 
 use crate::env::{BatchedEnv, EnvParams, RowState, own_measurement, parent_message};
 use crate::geometry::wrap_pi;
@@ -49,11 +50,11 @@ impl Default for Gains {
             k_r: 3.0,
             k_speed: 6.0,
             ki_speed: 0.5,
-            lookahead: 15.0,
+            lookahead: 25.0,
             k_along: 0.08,
-            k_obstacle: 3.0,
+            k_obstacle: 5.0,
             influence: 30.0,
-            vehicle_influence: 8.0,
+            vehicle_influence: 20.0,
         }
     }
 }
@@ -136,6 +137,7 @@ impl Baseline {
         };
         // Potential field around sensed obstacles (sonar: true relative positions within range).
         let senses = v == 0 || cfg.approach == 1;
+        let goal = dir;
         if senses {
             let margin = cfg.env.shell_radius
                 + cfg.reward.d_safe
@@ -144,47 +146,47 @@ impl Baseline {
                 } else {
                     0.0
                 };
-            let goal = dir;
             for o in &row.obstacles {
-                if o[2] <= 0.0 {
-                    continue;
+                if o[2] > 0.0 {
+                    let dist = ((truth[0] - o[0]).powi(2) + (truth[1] - o[1]).powi(2)).sqrt();
+                    if dist - o[2] <= cfg.env.detection_range {
+                        push(&mut dir, goal, truth, *o, margin, g.influence, g.k_obstacle);
+                    }
                 }
-                let rel = [truth[0] - o[0], truth[1] - o[1]];
-                let dist = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt().max(1e-3);
-                let surface = dist - o[2];
-                if surface > cfg.env.detection_range {
-                    continue;
-                }
-                let gap = (surface - margin).max(0.5);
-                let reach = g.influence;
-                if gap >= reach {
-                    continue;
-                }
-                let away = [rel[0] / dist, rel[1] / dist];
-                // Behind us (moving away from it): no push.
-                if away[0] * goal[0] + away[1] * goal[1] > 0.3 {
-                    continue;
-                }
-                let w = g.k_obstacle * ((reach - gap) / reach).powi(2) * (reach / gap).min(6.0);
-                let mut tan = [-away[1], away[0]];
-                if tan[0] * goal[0] + tan[1] * goal[1] < 0.0 {
-                    tan = [-tan[0], -tan[1]];
-                }
-                dir[0] += w * (0.5 * away[0] + tan[0]);
-                dir[1] += w * (0.5 * away[1] + tan[1]);
             }
         }
-        // Short-range repulsion from the other vehicles.
+        // The other vehicles, as small obstacles (acoustic ranging): followers crossing to a slot
+        // on the far side of their leader go round it instead of through it.
         for u in 0..p.nveh {
-            if u == v {
-                continue;
+            if u != v {
+                let q = row.veh[u];
+                let body = [q[0], q[1], cfg.env.shell_radius];
+                let k = if v == 0 { 0.5 } else { 1.5 } * g.k_obstacle;
+                push(
+                    &mut dir,
+                    goal,
+                    truth,
+                    body,
+                    1.0 + cfg.env.shell_radius,
+                    g.vehicle_influence,
+                    k,
+                );
             }
-            let rel = [truth[0] - row.veh[u][0], truth[1] - row.veh[u][1]];
-            let dist = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt().max(1e-3);
-            if dist < g.vehicle_influence && v != 0 {
-                let w = 2.0 * (g.vehicle_influence - dist) / g.vehicle_influence;
-                dir[0] += w * rel[0] / dist;
-                dir[1] += w * rel[1] / dist;
+        }
+        // Followers keep off the arena's walls (the target lies on one; the leader must reach it).
+        if v > 0 {
+            let size = cfg.env.arena_size;
+            let (x, y) = (truth[0], truth[1]);
+            for wall in [[x, 0.0], [x, size], [0.0, y], [size, y]] {
+                push(
+                    &mut dir,
+                    goal,
+                    truth,
+                    [wall[0], wall[1], 0.0],
+                    1.0,
+                    10.0,
+                    g.k_obstacle,
+                );
             }
         }
         let psi_d = dir[1].atan2(dir[0]);
@@ -201,6 +203,37 @@ impl Baseline {
         let half = 0.5 * (l.thrust[1] - l.thrust[0]);
         (((x - mid) / half).clamp(-1.0, 1.0), rudder)
     }
+}
+
+/// Adds the push of the disc `o = [x, y, r]` on a vehicle at `at` heading for `goal`: away from
+/// it and round it on the goal's side, growing from 0 at `reach` m beyond `margin` of its surface;
+/// nothing once it is behind.
+fn push(
+    dir: &mut [f32; 2],
+    goal: [f32; 2],
+    at: [f32; 6],
+    o: [f32; 3],
+    margin: f32,
+    reach: f32,
+    k: f32,
+) {
+    let rel = [at[0] - o[0], at[1] - o[1]];
+    let dist = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt().max(1e-3);
+    let gap = (dist - o[2] - margin).max(0.5);
+    if gap >= reach {
+        return;
+    }
+    let away = [rel[0] / dist, rel[1] / dist];
+    if away[0] * goal[0] + away[1] * goal[1] > 0.3 {
+        return;
+    }
+    let w = k * ((reach - gap) / reach).powi(2) * (reach / gap).min(6.0);
+    let mut tan = [-away[1], away[0]];
+    if tan[0] * goal[0] + tan[1] * goal[1] < 0.0 {
+        tan = [-tan[0], -tan[1]];
+    }
+    dir[0] += w * (0.5 * away[0] + tan[0]);
+    dir[1] += w * (0.5 * away[1] + tan[1]);
 }
 
 /// The largest lateral offset of a follower from the leader's track, m.

@@ -41,6 +41,8 @@ pub struct EvalOptions {
     pub json: bool,
     /// `--plots DIR`.
     pub plots: Option<PathBuf>,
+    /// `--config FILE`: the episodes' configuration for `--baseline`.
+    pub config: Option<PathBuf>,
 }
 
 /// Runs `trainer eval`; returns what goes to stdout.
@@ -65,6 +67,11 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         }
         (None, true) => None,
     };
+    if o.config.is_some() && policy.is_some() {
+        return Err(InputError::new(
+            "--config: only with --baseline (a policy runs under the config it was trained with)",
+        ));
+    }
     let mut cfg = match &policy {
         Some(p) => {
             if let Some(a) = o.approach.filter(|a| *a != p.meta.config.approach) {
@@ -77,16 +84,20 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
             p.meta.config.clone()
         }
         None => {
-            // The baseline runs the episodes the shipped policy of the approach is measured on.
+            // The baseline runs the episodes the shipped policy of the approach is measured on,
+            // unless a config is given.
             let a = o.approach.unwrap_or(1);
-            match load(&shipped_dir(a), &device) {
-                Ok(p) => p.meta.config,
-                Err(_) => {
-                    let mut c = Config::embedded();
-                    c.approach = a;
-                    c
-                }
+            let mut c = match &o.config {
+                Some(f) => Config::from_file(f)?,
+                None => match load(&shipped_dir(a), &device) {
+                    Ok(p) => p.meta.config,
+                    Err(_) => Config::embedded(),
+                },
+            };
+            if o.config.is_none() || o.approach.is_some() {
+                c.approach = a;
             }
+            c
         }
     };
     if !(1..=1_000_000).contains(&o.episodes) {

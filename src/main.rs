@@ -151,6 +151,9 @@ enum Command {
         /// Also draw each scenario's figures (PNG and SVG) and write its trace CSV here.
         #[arg(long)]
         plots: Option<PathBuf>,
+        /// With --baseline: the episodes' config (default: the shipped policy's).
+        #[arg(long)]
+        config: Option<PathBuf>,
     },
     /// Copies a run's latest actors into a policy folder (safetensors + metadata.toml).
     Export {
@@ -304,6 +307,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
             seed,
             json,
             plots,
+            config,
         } => {
             let out = shoal::eval_cli::eval_command(&shoal::eval_cli::EvalOptions {
                 policy,
@@ -318,6 +322,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
                 seed,
                 json,
                 plots,
+                config,
             })?;
             print!("{out}");
             Ok(())
