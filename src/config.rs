@@ -126,6 +126,9 @@ pub struct TrainConfig {
     pub eval_episodes: u32,
     /// Curriculum (paper §5.3): episodes have no obstacles until this batched step (default: 0)
     pub obstacles_from_step: u64,
+    /// Environments (the first ones) driven by the classical baseline instead of the policy, so
+    /// the replay holds demonstrations throughout; CPU path only; not in the paper (default: 0)
+    pub guide_envs: u32,
     /// The learner's hyper-parameters.
     pub td3: crate::td3::Td3Config,
 }
@@ -146,6 +149,7 @@ impl Default for TrainConfig {
             checkpoint_every: 5000,
             eval_episodes: 256,
             obstacles_from_step: 0,
+            guide_envs: 0,
             td3: crate::td3::Td3Config::default(),
         }
     }
@@ -639,6 +643,12 @@ impl Config {
             t.obstacles_from_step as f64,
             0.0,
             1e12,
+        )?;
+        range(
+            "train.guide_envs",
+            t.guide_envs as f64,
+            0.0,
+            (self.envs as f64 - 1.0).max(0.0),
         )?;
         let l = &t.td3;
         range("train.td3.hidden[0]", l.hidden[0] as f64, 1.0, 65536.0)?;

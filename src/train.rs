@@ -343,6 +343,12 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
     };
     let p = env.params().clone();
     let nveh = p.nveh;
+    if t.guide_envs > 0 && !matches!(env, TrainEnv::Cpu(_)) {
+        return Err(InputError::new(
+            "train.guide_envs: demonstrations need the CPU path (--device cpu)",
+        ));
+    }
+    let mut guide = (t.guide_envs > 0).then(|| crate::baseline::Baseline::new(n, nveh));
     let obs_dims = [
         p.obs_dim[0],
         p.obs_dim.get(1).copied().unwrap_or(1),
@@ -461,12 +467,26 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         }
         // act: random until learning starts, then the policy plus OU noise
         let warmup = (step - 1) * n as u64 <= t.learning_starts && start_step == 0;
-        let actions = if warmup {
+        let mut actions = if warmup {
             Tensor::<2>::random([n, nveh * 2], Distribution::Uniform(-1.0, 1.0), &device)
         } else {
             let policy = act_all(&agents, cfg, &p, &obs);
             noise.apply(step as u32, policy, &prev, &device)
         };
+        // Demonstrations: the first `guide_envs` rows fly the classical baseline.
+        if let (Some(b), TrainEnv::Cpu(e)) = (guide.as_mut(), &env) {
+            let g = t.guide_envs as usize;
+            if let Some(prev) = &prev {
+                for i in 0..g {
+                    if prev.ended_rows[i] {
+                        b.reset_row(i, nveh);
+                    }
+                }
+            }
+            let demo = b.act(e);
+            let demo = tensor2(demo[..g * nveh * 2].to_vec(), g, nveh * 2, &device);
+            actions = Tensor::cat(vec![demo, actions.slice([g..n, 0..nveh * 2])], 0);
+        }
         // step the batch (auto-reset inside; next_obs = final_obs)
         let s = env.step(actions.clone(), &device)?;
         // store one batch of transitions per agent
@@ -548,7 +568,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
             }
         }
         // episode statistics
-        for (_, ev, _, rets) in &s.ends {
+        // Statistics of the policy's own episodes (not the demonstrations').
+        for (_, ev, _, rets) in s.ends.iter().filter(|e| e.0 >= t.guide_envs as usize) {
             interval.episodes += 1;
             let collided = ev & (event::OBSTACLE_COLLISION | event::AUV_COLLISION) != 0;
             interval.success += (ev & event::REACHED != 0 && !collided) as u64;

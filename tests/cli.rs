@@ -148,3 +148,26 @@ fn bad_action_file_fails_without_touching_the_existing_output() {
     let o = trainer(&["simulate", "--actions", &actions, "--current", "fast"]);
     assert_input_error(&o, &["--current"]);
 }
+
+#[test]
+fn demonstrations_on_a_wgpu_device_are_an_input_error_before_any_run_directory() {
+    let dir = TempDir::new("guide");
+    let cfg = write(
+        dir.path(),
+        "g.toml",
+        "envs = 8\n[train]\nsteps = 10\nguide_envs = 4\n",
+    );
+    let out = dir.path().join("runs");
+    let o = trainer(&[
+        "train",
+        "--config",
+        &cfg,
+        "--device",
+        "software",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    // Without an adapter the device error comes first; either way nothing is created.
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!out.exists(), "no run directory on an input error");
+}
