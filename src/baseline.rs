@@ -4,7 +4,8 @@
 //! - **Leader**: line-of-sight guidance to the target, bent by an artificial potential field around
 //!   the obstacles its sonar sees (a repulsive push away from each obstacle plus a tangential push
 //!   around it on the side of the target, so a head-on obstacle has no saddle point); PD heading
-//!   control on the rudder and PI speed control on the thrust around the drag trim.
+//!   control on the rudder (gains scheduled down by (1.5/u)² above 1.5 m/s) and PI speed control on the thrust around
+//!   the drag trim.
 //! - **Followers**: geometric slot tracking — steer to a point a fixed look-ahead ahead of the slot
 //!   (parent pose + desired distance and angle, from the delayed message), speed = parent speed +
 //!   gain × along-track error; the same potential field when the follower senses obstacles
@@ -191,7 +192,9 @@ impl Baseline {
         }
         let psi_d = dir[1].atan2(dir[0]);
         let err = wrap_pi(psi_d - me[2]);
-        let rudder = (-(g.k_psi * err) + g.k_r * me[5]).clamp(-1.0, 1.0);
+        // Gain scheduling: rudder authority grows with u², so the gains (tuned at 1.5 m/s) shrink.
+        let sched = (1.5 / me[3].max(0.5)).powi(2).clamp(0.25, 1.0);
+        let rudder = (sched * (-(g.k_psi * err) + g.k_r * me[5])).clamp(-1.0, 1.0);
         // PI speed control around the drag trim.
         let h = cfg.env.decision_interval;
         let e = v_cmd - speed;

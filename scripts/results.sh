@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Regenerates the evaluation tables and figures of docs/RESULTS.md from the shipped policies:
+# learned vs baseline, both approaches, nominal / current / delay + navigation error, over N random
+# episodes each (default 1000), plus the paper's scenario registry with figures.
+#   bash scripts/results.sh [EPISODES]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+N=${1:-1000}
+export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/shoal-target}
+cargo build --release --quiet
+T=$CARGO_TARGET_DIR/release/trainer
+OUT=docs/results
+mkdir -p "$OUT" docs/figures
+for a in 1 2; do
+  for cond in nominal current delay_nav; do
+    case $cond in
+      nominal) flags=() ;;
+      current) flags=(--current) ;;
+      delay_nav) flags=(--delay --nav-error) ;;
+    esac
+    for ctl in learned baseline; do
+      sel=(--approach "$a"); [ "$ctl" = baseline ] && sel+=(--baseline)
+      start=$(date +%s.%N)
+      "$T" eval "${sel[@]}" --episodes "$N" "${flags[@]}" --json > "$OUT/a${a}_${cond}_${ctl}.json"
+      echo "approach $a $cond $ctl: $(python3 -c "print(round($(date +%s.%N)-$start,1))") s"
+    done
+  done
+  for ctl in learned baseline; do
+    sel=(--approach "$a"); [ "$ctl" = baseline ] && sel+=(--baseline)
+    "$T" eval "${sel[@]}" --scenario all --json --plots "docs/figures/approach$a" > "$OUT/a${a}_scenarios_${ctl}.json"
+  done
+done
+python3 scripts/results_table.py "$OUT"
