@@ -43,6 +43,8 @@ pub struct EvalOptions {
     pub plots: Option<PathBuf>,
     /// `--config FILE`: the episodes' configuration for `--baseline`.
     pub config: Option<PathBuf>,
+    /// `--five-vehicles`: random episodes with the five-vehicle tree.
+    pub five_vehicles: bool,
 }
 
 /// Runs `trainer eval`; returns what goes to stdout.
@@ -105,6 +107,9 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
             "--episodes: must be in [1, 1000000] (got {})",
             o.episodes
         )));
+    }
+    if o.five_vehicles {
+        cfg.formation = scenario::five_vehicle_formation();
     }
     cfg.current.enabled |= o.current;
     cfg.delay.enabled |= o.delay;
@@ -208,6 +213,7 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         m.insert("controller".into(), controller.into());
         m.insert("approach".into(), cfg.approach.into());
         m.insert("seed".into(), o.seed.into());
+        m.insert("vehicles".into(), cfg.num_vehicles().into());
         m.insert(
             "disturbances".into(),
             serde_json::json!({
@@ -233,8 +239,12 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         }
     } else {
         out.push_str(&format!(
-            "eval: {controller} | approach {} | current {} | delay {} | nav error {}\n",
-            cfg.approach, cfg.current.enabled, cfg.delay.enabled, cfg.nav_error.enabled
+            "eval: {controller} | approach {} | {} vehicles | current {} | delay {} | nav error {}\n",
+            cfg.approach,
+            cfg.num_vehicles(),
+            cfg.current.enabled,
+            cfg.delay.enabled,
+            cfg.nav_error.enabled
         ));
         for (name, mm) in &per {
             out.push_str(&format!(

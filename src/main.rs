@@ -154,6 +154,9 @@ enum Command {
         /// With --baseline: the episodes' config (default: the shipped policy's).
         #[arg(long)]
         config: Option<PathBuf>,
+        /// Random episodes with five vehicles (F1 leads F3, F2 leads F4) on the three-role policies.
+        #[arg(long)]
+        five_vehicles: bool,
     },
     /// Copies a run's latest actors into a policy folder (safetensors + metadata.toml).
     Export {
@@ -308,6 +311,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
             json,
             plots,
             config,
+            five_vehicles,
         } => {
             let out = shoal::eval_cli::eval_command(&shoal::eval_cli::EvalOptions {
                 policy,
@@ -323,6 +327,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
                 json,
                 plots,
                 config,
+                five_vehicles,
             })?;
             print!("{out}");
             Ok(())

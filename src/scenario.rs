@@ -17,6 +17,16 @@ pub const REGISTRY: &str = include_str!("../scenarios/paper.toml");
 /// The five-vehicle formation a scenario can ask for (`five_vehicles = true`).
 const FIVE_VEHICLES: &str = include_str!("../configs/five_vehicles.toml");
 
+/// The five-vehicle tree of `configs/five_vehicles.toml` (F1 leads F3, F2 leads F4).
+pub fn five_vehicle_formation() -> FormationConfig {
+    #[derive(Deserialize)]
+    struct F {
+        formation: FormationConfig,
+    }
+    let f: F = toml::from_str(FIVE_VEHICLES).expect("embedded five-vehicle formation");
+    f.formation
+}
+
 /// A constant-mean current with optional Gauss–Markov variation.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -136,12 +146,7 @@ impl Scenario {
     pub fn config(&self, base: &Config, origin: &str) -> Result<Config, InputError> {
         let mut cfg = base.clone();
         if self.five_vehicles {
-            #[derive(Deserialize)]
-            struct F {
-                formation: FormationConfig,
-            }
-            let f: F = toml::from_str(FIVE_VEHICLES).expect("embedded five-vehicle formation");
-            cfg.formation = f.formation;
+            cfg.formation = five_vehicle_formation();
         }
         cfg.obstacles.count = self.obstacles.len() as u32;
         cfg.obstacles.on_path = 0;
