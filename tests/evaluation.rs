@@ -407,3 +407,71 @@ fn scenario_poses_every_row_and_keeps_its_obstacles() {
         assert_eq!(row.target, s.target);
     }
 }
+
+#[test]
+fn a_run_exports_to_a_policy_folder_that_eval_and_plot_accept() {
+    let dir = temp("flow");
+    let cfg = dir.join("tiny.toml");
+    std::fs::write(
+        &cfg,
+        "envs = 4\nobservation = \"extended\"\n[env]\nmax_steps = 40\n[train]\nsteps = 60\nlearning_starts = 100\nlog_every = 20\neval_episodes = 4\n[train.td3]\nhidden = [16, 16]\nbatch_size = 32\n",
+    )
+    .unwrap();
+    let runs = dir.join("runs");
+    let o = trainer(&[
+        "train",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "--out",
+        runs.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run_dir = std::fs::read_dir(&runs).unwrap().next().unwrap().unwrap().path();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["steps"], 60);
+    let pol = dir.join("policy");
+    let o = trainer(&[
+        "export",
+        "--run",
+        run_dir.to_str().unwrap(),
+        "--out",
+        pol.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let meta = std::fs::read_to_string(pol.join("metadata.toml")).unwrap();
+    assert!(meta.contains("steps = 60") && meta.contains("[config]"), "{meta}");
+    // The exported folder and the run directory evaluate to the same numbers.
+    let eval = |p: &Path| {
+        let o = trainer(&[
+            "eval",
+            "--policy",
+            p.to_str().unwrap(),
+            "--episodes",
+            "8",
+            "--current",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["disturbances"]["current"], true);
+        v["success_rate"].clone()
+    };
+    assert_eq!(eval(&pol), eval(&run_dir));
+    let o = trainer(&["plot", "--run", run_dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    check_png(&std::fs::read(run_dir.join("training.png")).unwrap());
+    let svg = std::fs::read_to_string(run_dir.join("training.svg")).unwrap();
+    assert!(svg.contains("Episodic return, F1 (left)") && svg.contains("running mean"));
+    // A policy trained for approach 1 asked to run approach 2 is an input error.
+    let o = trainer(&["eval", "--policy", pol.to_str().unwrap(), "--approach", "2"]);
+    assert_input_error(&o, &["approach 1"]);
+    let o = trainer(&["eval", "--policy", pol.to_str().unwrap(), "--baseline"]);
+    assert_input_error(&o, &["--policy and --baseline"]);
+    let o = trainer(&["plot", "--run", dir.to_str().unwrap()]);
+    assert_input_error(&o, &["metrics.csv"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
