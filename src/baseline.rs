@@ -88,11 +88,15 @@ impl Baseline {
 
     /// Normalised actions `n × nveh × 2` for the env's current state.
     pub fn act(&mut self, env: &BatchedEnv) -> Vec<f32> {
-        let p = env.params();
+        self.act_rows(env.params(), env.rows(), env.step_count())
+    }
+
+    /// [`Baseline::act`] on rows from any environment (the WGSL one's, read back), `step` being
+    /// the environment's step counter (it keys the delay draws).
+    pub fn act_rows(&mut self, p: &EnvParams, rows: &[RowState], step: u32) -> Vec<f32> {
         let nveh = p.nveh;
-        let step = env.step_count();
-        let mut out = vec![0.0; env.len() * nveh * 2];
-        for (i, row) in env.rows().iter().enumerate() {
+        let mut out = vec![0.0; rows.len() * nveh * 2];
+        for (i, row) in rows.iter().enumerate() {
             let key = Key::new(p.cfg.seed, i as u32, step);
             for v in 0..nveh {
                 let (thrust, rudder) = self.vehicle(p, key, row, i, v);

@@ -15,10 +15,13 @@ use burn::tensor::{Device, DeviceKind};
 use crate::error::InputError;
 
 /// What the user asked for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum DeviceChoice {
     /// Hardware GPU if present, else the CPU path.
+    #[default]
     Auto,
     /// A hardware wgpu adapter.
     Gpu,

@@ -22,13 +22,14 @@ use serde::Serialize;
 
 use crate::baseline::Baseline;
 use crate::config::Config;
-use crate::env::{BatchedEnv, EnvParams, event, own_measurement};
+use crate::env::{BatchedEnv, EnvParams, RowState, StepOutput, event, own_measurement};
 use crate::error::InputError;
 use crate::geometry::{formation_geometry, wrap_pi};
 use crate::policy::Policy;
 use crate::scenario::Scenario;
 use crate::td3::Td3;
 use crate::train::{ROLES, act_roles, role_of};
+use crate::wgsl_env::WgslEnv;
 
 /// Seconds after an episode's start from which formation errors count.
 pub const FORM_UP_S: f32 = 60.0;
@@ -110,6 +111,55 @@ pub struct Trace {
     pub events: u32,
 }
 
+/// The environment an evaluation steps: the CPU reference, or the WGSL one on a wgpu device with
+/// its rows and outputs read back after every step (metrics and the baseline need the states).
+enum EvalEnv {
+    Cpu(BatchedEnv),
+    Wgsl {
+        env: Box<WgslEnv>,
+        rows: Vec<RowState>,
+        out: StepOutput,
+    },
+}
+
+impl EvalEnv {
+    fn params(&self) -> &EnvParams {
+        match self {
+            EvalEnv::Cpu(e) => e.params(),
+            EvalEnv::Wgsl { env, .. } => env.params(),
+        }
+    }
+    fn rows(&self) -> &[RowState] {
+        match self {
+            EvalEnv::Cpu(e) => e.rows(),
+            EvalEnv::Wgsl { rows, .. } => rows,
+        }
+    }
+    fn output(&self) -> &StepOutput {
+        match self {
+            EvalEnv::Cpu(e) => e.output(),
+            EvalEnv::Wgsl { out, .. } => out,
+        }
+    }
+    fn step_count(&self) -> u32 {
+        match self {
+            EvalEnv::Cpu(e) => e.step_count(),
+            EvalEnv::Wgsl { env, .. } => env.step_count(),
+        }
+    }
+    fn step(&mut self, a: &[f32]) -> StepOutput {
+        match self {
+            EvalEnv::Cpu(e) => e.step(a).clone(),
+            EvalEnv::Wgsl { env, rows, out } => {
+                env.step_host(a);
+                *out = env.read_output();
+                *rows = env.read_rows();
+                out.clone()
+            }
+        }
+    }
+}
+
 /// A batch to evaluate.
 pub struct Request<'a> {
     /// Base configuration (the policy's).
@@ -122,6 +172,9 @@ pub struct Request<'a> {
     pub scenario: Option<&'a Scenario>,
     /// Record a [`Trace`] of the first this many episodes.
     pub record: usize,
+    /// Step the WGSL environment on this wgpu device (with its largest storage binding, bytes)
+    /// instead of the CPU reference.
+    pub wgsl: Option<(&'a Device, u64)>,
 }
 
 /// Runs the episodes of `req` with `ctl`; returns their records (in row order) and the traces.
@@ -138,10 +191,28 @@ pub fn run(
         None => req.cfg.clone(),
     };
     cfg.seed = req.scenario.and_then(|s| s.seed).unwrap_or(req.seed);
-    let mut env = BatchedEnv::new(&cfg, n, 0)?;
+    let mut cpu = BatchedEnv::new(&cfg, n, 0)?;
     if let Some(s) = req.scenario {
-        s.apply(&mut env);
+        s.apply(&mut cpu);
     }
+    let mut env = match req.wgsl {
+        None => EvalEnv::Cpu(cpu),
+        Some((device, max_binding)) => {
+            let mut env = WgslEnv::new(&cfg, n, device, max_binding)?;
+            // A scenario's start (and its first observation) is posed on the CPU reference.
+            let (rows, out) = if req.scenario.is_some() {
+                env.write_rows(cpu.rows());
+                (cpu.rows().to_vec(), cpu.output().clone())
+            } else {
+                (env.read_rows(), env.read_output())
+            };
+            EvalEnv::Wgsl {
+                env: Box::new(env),
+                rows,
+                out,
+            }
+        }
+    };
     let p = env.params().clone();
     let nveh = p.nveh;
     let h = cfg.env.decision_interval;
@@ -192,7 +263,7 @@ pub fn run(
                 }
             }
         }
-        let out = env.step(&a).clone();
+        let out = env.step(&a);
         for i in 0..n {
             if !live[i] {
                 continue;
@@ -245,10 +316,10 @@ fn actions(
     ctl: &mut Controller,
     cfg: &Config,
     p: &EnvParams,
-    env: &BatchedEnv,
+    env: &EvalEnv,
     baseline: &mut Baseline,
 ) -> Vec<f32> {
-    let n = env.len();
+    let n = env.rows().len();
     let tensor = |dev: &Device| {
         Tensor::<2>::from_data(
             TensorData::new(env.output().obs.clone(), [n, p.obs_row]),
@@ -263,11 +334,11 @@ fn actions(
         Controller::Policy(pol, dev) => {
             host(act_roles(&|r, x| pol.act(r, x), cfg, p, &tensor(dev)))
         }
-        Controller::Baseline => baseline.act(env),
+        Controller::Baseline => baseline.act_rows(p, env.rows(), env.step_count()),
     }
 }
 
-fn record_sample(tr: &mut Trace, p: &EnvParams, env: &BatchedEnv, i: usize, a: &[f32], h: f32) {
+fn record_sample(tr: &mut Trace, p: &EnvParams, env: &EvalEnv, i: usize, a: &[f32], h: f32) {
     let row = &env.rows()[i];
     let nveh = p.nveh;
     tr.t.push(row.t as f32 * h);
@@ -495,6 +566,7 @@ pub fn evaluate(
         seed,
         scenario: None,
         record: 0,
+        wgsl: None,
     };
     let (recs, _) = run(&req, &mut Controller::Td3(agents, device.clone()))?;
     Ok(metrics(&recs, cfg.env.decision_interval))

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use burn::tensor::Device;
 
 use crate::config::Config;
+use crate::device::{DeviceChoice, Opened, open};
 use crate::error::InputError;
 use crate::eval::{Controller, EvalMetrics, Request, Trace, metrics, run};
 use crate::figures::write_scenario;
@@ -45,11 +46,17 @@ pub struct EvalOptions {
     pub config: Option<PathBuf>,
     /// `--five-vehicles`: random episodes with the five-vehicle tree.
     pub five_vehicles: bool,
+    /// `--device`: where the environment and the actors run.
+    pub device: DeviceChoice,
 }
 
 /// Runs `trainer eval`; returns what goes to stdout.
 pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
-    let device = Device::flex();
+    let opened = open(o.device)?;
+    let (device, wgsl) = match &opened {
+        Opened::Wgpu(d) => (d.device.clone(), Some((&d.device, d.max_binding))),
+        Opened::Cpu => (Device::flex(), None),
+    };
     // The controller and the configuration its episodes run under.
     let policy: Option<Policy> = match (&o.policy, o.baseline) {
         (Some(_), true) => {
@@ -145,6 +152,7 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
             seed: o.seed,
             scenario: None,
             record,
+            wgsl,
         };
         let (recs, traces) = run(&req, &mut ctl)?;
         all.extend(recs);
@@ -166,6 +174,7 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
             seed: o.seed,
             scenario: Some(s),
             record,
+            wgsl,
         };
         let (recs, traces) = run(&req, &mut ctl)?;
         per.push((s.name.clone(), metrics(&recs, scfg.env.decision_interval)));
@@ -187,6 +196,7 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
                     seed: o.seed,
                     scenario: Some(&n),
                     record: 1,
+                    wgsl,
                 };
                 run(&req, &mut ctl)?.1.into_iter().next()
             } else {
@@ -214,6 +224,7 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         m.insert("approach".into(), cfg.approach.into());
         m.insert("seed".into(), o.seed.into());
         m.insert("vehicles".into(), cfg.num_vehicles().into());
+        m.insert("device".into(), opened.describe().into());
         m.insert(
             "disturbances".into(),
             serde_json::json!({
@@ -239,7 +250,8 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         }
     } else {
         out.push_str(&format!(
-            "eval: {controller} | approach {} | {} vehicles | current {} | delay {} | nav error {}\n",
+            "eval: {controller} | {} | approach {} | {} vehicles | current {} | delay {} | nav error {}\n",
+            opened.describe(),
             cfg.approach,
             cfg.num_vehicles(),
             cfg.current.enabled,

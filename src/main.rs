@@ -157,6 +157,9 @@ enum Command {
         /// Random episodes with five vehicles (F1 leads F3, F2 leads F4) on the three-role policies.
         #[arg(long)]
         five_vehicles: bool,
+        /// Where episodes and actors run: cpu (the CPU reference), gpu, software, or auto.
+        #[arg(long, default_value = "cpu")]
+        device: String,
     },
     /// Copies a run's latest actors into a policy folder (safetensors + metadata.toml).
     Export {
@@ -312,6 +315,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
             plots,
             config,
             five_vehicles,
+            device,
         } => {
             let out = shoal::eval_cli::eval_command(&shoal::eval_cli::EvalOptions {
                 policy,
@@ -328,6 +332,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
                 plots,
                 config,
                 five_vehicles,
+                device: device.parse()?,
             })?;
             print!("{out}");
             Ok(())

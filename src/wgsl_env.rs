@@ -486,6 +486,11 @@ impl WgslEnv {
         self.step(t)
     }
 
+    /// Steps taken since the last reset (the key of the next step's draws is this + 1).
+    pub fn step_count(&self) -> u32 {
+        self.step
+    }
+
     /// The outputs of the last step or reset.
     pub fn output(&self) -> &DeviceOutput {
         self.out.as_ref().expect("reset at construction")

@@ -428,7 +428,12 @@ fn a_run_exports_to_a_policy_folder_that_eval_and_plot_accept() {
         runs.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let run_dir = std::fs::read_dir(&runs).unwrap().next().unwrap().unwrap().path();
+    let run_dir = std::fs::read_dir(&runs)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
             .unwrap();
@@ -443,7 +448,10 @@ fn a_run_exports_to_a_policy_folder_that_eval_and_plot_accept() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let meta = std::fs::read_to_string(pol.join("metadata.toml")).unwrap();
-    assert!(meta.contains("steps = 60") && meta.contains("[config]"), "{meta}");
+    assert!(
+        meta.contains("steps = 60") && meta.contains("[config]"),
+        "{meta}"
+    );
     // The exported folder and the run directory evaluate to the same numbers.
     let eval = |p: &Path| {
         let o = trainer(&[

@@ -361,3 +361,56 @@ fn ou_noise_on_the_device_equals_the_host_process() {
         assert_slices("ou state", k, &cpu.state, &gpu.read_state(), 1e-4, 0.0);
     }
 }
+
+/// `trainer eval --device gpu|software` steps the WGSL environment and reads rows back: the same
+/// episodes give the same outcomes and formation errors as on the CPU reference — for the baseline
+/// on random episodes with every disturbance on, and for a posed scenario (its start is written
+/// into the kernel's state).
+#[test]
+fn evaluation_on_the_wgsl_environment_matches_the_cpu_reference() {
+    use shoal::eval::{Controller, Request, metrics, run};
+    let Some(dev) = test_adapter("evaluation_on_the_wgsl_environment_matches_the_cpu_reference")
+    else {
+        return;
+    };
+    let mut cfg = Config::default();
+    cfg.current.enabled = true;
+    cfg.delay.enabled = true;
+    cfg.nav_error.enabled = true;
+    let s = shoal::scenario::named("obstacles_1").unwrap().remove(0);
+    for scenario in [None, Some(&s)] {
+        let go = |wgsl| {
+            let req = Request {
+                cfg: &cfg,
+                episodes: 64,
+                seed: 5,
+                scenario,
+                record: 1,
+                wgsl,
+            };
+            run(&req, &mut Controller::Baseline).unwrap()
+        };
+        let (cpu, cpu_tr) = go(None);
+        let (gpu, gpu_tr) = go(Some((&dev.device, dev.max_binding)));
+        let (a, b) = (metrics(&cpu, 0.5), metrics(&gpu, 0.5));
+        let what = scenario.map_or("random", |s| s.name.as_str());
+        let same_ends = cpu
+            .iter()
+            .zip(&gpu)
+            .filter(|(x, y)| x.events == y.events)
+            .count();
+        assert!(
+            same_ends >= 62,
+            "{what}: {same_ends}/64 episodes ended the same way"
+        );
+        assert!(
+            (a.success_rate - b.success_rate).abs() <= 2.0 / 64.0,
+            "{what}: {a} vs {b}"
+        );
+        let rel =
+            (a.formation_dist_rmse_m - b.formation_dist_rmse_m).abs() / a.formation_dist_rmse_m;
+        assert!(rel < 0.05, "{what}: formation RMS {a} vs {b}");
+        // The first recorded decision is the same start.
+        assert_eq!(cpu_tr[0].veh[0], gpu_tr[0].veh[0], "{what}");
+    }
+}
