@@ -16,4 +16,13 @@ echo "build: $(( $(date +%s) - start )) s" | tee -a "$OUT/build.txt"
 SHOAL_TEST_DEVICE=gpu SHOAL_REQUIRE_GPU_TESTS=1 cargo test --release --test wgsl_equivalence 2>&1 | tee "$OUT/equivalence.txt" | grep -E "test result|FAILED|panicked" || true
 "$CARGO_TARGET_DIR/release/trainer" bench --device gpu --envs 256,4096,65536,262144 --secs 2 --json > "$OUT/bench.json" 2> "$OUT/bench.err" || true
 "$CARGO_TARGET_DIR/release/trainer" bench --device gpu --envs 256,4096,65536,262144 --secs 1 2>/dev/null | tee "$OUT/bench.md" || true
+# Evaluation at scale: 10 000 episodes of the shipped approach-1 policy on the device and on the
+# CPU reference (the issue's "seconds on a GPU, minutes on the CPU path").
+for d in gpu cpu; do
+  t0=$(date +%s.%N)
+  "$CARGO_TARGET_DIR/release/trainer" eval --device $d --episodes 10000 --json > "$OUT/eval_$d.json" 2> "$OUT/eval_$d.err" || true
+  echo "eval 10000 episodes on $d: $(echo "$(date +%s.%N) - $t0" | bc) s" | tee -a "$OUT/eval_time.txt"
+done
+# End-to-end training throughput at 4096 environments on the device (two minutes).
+timeout 200 "$CARGO_TARGET_DIR/release/trainer" train --device gpu --envs 4096 --minutes 2 --out "$OUT/runs" 2>&1 | tail -5 > "$OUT/train.txt" || true
 echo "total: $(( $(date +%s) - start )) s"
