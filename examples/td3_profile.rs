@@ -16,6 +16,7 @@ fn main() {
         reward: rnd(256, 1),
         next_obs: rnd(256, 9),
         terminated: rnd(256, 1),
+        demo: None,
     };
     for _ in 0..5 {
         agent.update(&b);

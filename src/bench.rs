@@ -172,6 +172,7 @@ pub fn learner(
         reward: rnd(1),
         next_obs: rnd(9),
         terminated: rnd(1).greater_elem(0.9).float(),
+        demo: None,
     };
     agent.update(&b);
     let start = Instant::now();

@@ -657,6 +657,7 @@ impl Config {
         range("train.td3.critic_lr", l.critic_lr, 1e-8, 1.0)?;
         range("train.td3.gamma", l.gamma as f64, 0.0, 1.0)?;
         range("train.td3.tau", l.tau as f64, 0.0, 1.0)?;
+        range("train.td3.bc_weight", l.bc_weight as f64, 0.0, 1e6)?;
         range("train.td3.policy_delay", l.policy_delay as f64, 1.0, 1000.0)?;
         range("train.td3.target_noise", l.target_noise as f64, 0.0, 10.0)?;
         range("train.td3.noise_clip", l.noise_clip as f64, 0.0, 10.0)?;

@@ -13,13 +13,14 @@ const ACT: usize = 1;
 const REWARD: usize = 2;
 const NEXT_OBS: usize = 3;
 const TERMINATED: usize = 4;
+const DEMO: usize = 5;
 
 /// The ring.
 pub struct Replay {
     /// obs, act, reward, next_obs, terminated: `capacity × ·` each. Held as `Option` so a write
     /// can take the tensor out and hand it to `slice_assign` uniquely owned — burn then writes in
     /// place instead of copying the whole buffer (measured: 120 ms a step at 1e6 rows otherwise).
-    fields: [Option<Tensor<2>>; 5],
+    fields: [Option<Tensor<2>>; 6],
     capacity: usize,
     len: usize,
     pos: usize,
@@ -31,7 +32,7 @@ impl Replay {
     pub fn new(capacity: usize, obs_dim: usize, act_dim: usize, device: &Device) -> Self {
         let z = |d: usize| Some(Tensor::<2>::zeros([capacity, d], device));
         Replay {
-            fields: [z(obs_dim), z(act_dim), z(1), z(obs_dim), z(1)],
+            fields: [z(obs_dim), z(act_dim), z(1), z(obs_dim), z(1), z(1)],
             capacity,
             len: 0,
             pos: 0,
@@ -68,12 +69,21 @@ impl Replay {
 
     fn write(&mut self, at: usize, rows: std::ops::Range<usize>, b: &Batch) {
         let k = rows.len();
+        let no_demo;
+        let demo = match &b.demo {
+            Some(d) => d,
+            None => {
+                no_demo = Tensor::<2>::zeros([b.obs.dims()[0], 1], &self.device);
+                &no_demo
+            }
+        };
         for (f, src) in [
             (OBS, &b.obs),
             (ACT, &b.act),
             (REWARD, &b.reward),
             (NEXT_OBS, &b.next_obs),
             (TERMINATED, &b.terminated),
+            (DEMO, demo),
         ] {
             let d = src.dims()[1];
             let dst = self.fields[f].take().expect("replay field present");
@@ -100,7 +110,8 @@ impl Replay {
             act: self.field(ACT).select(0, idx.clone()),
             reward: self.field(REWARD).select(0, idx.clone()),
             next_obs: self.field(NEXT_OBS).select(0, idx.clone()),
-            terminated: self.field(TERMINATED).select(0, idx),
+            terminated: self.field(TERMINATED).select(0, idx.clone()),
+            demo: Some(self.field(DEMO).select(0, idx)),
         }
     }
 }

@@ -40,6 +40,9 @@ pub struct Td3Config {
     pub noise_clip: f32,
     /// Mini-batch size (default: 256)
     pub batch_size: usize,
+    /// Weight of a behaviour-cloning term on demonstration rows in the actor loss, TD3+BC style
+    /// (the Q term is then normalised by its mean magnitude); 0 = plain TD3 (default: 0.0)
+    pub bc_weight: f32,
 }
 
 impl Default for Td3Config {
@@ -54,6 +57,7 @@ impl Default for Td3Config {
             target_noise: 0.2,
             noise_clip: 0.5,
             batch_size: 256,
+            bc_weight: 0.0,
         }
     }
 }
@@ -110,6 +114,8 @@ pub struct Batch {
     pub next_obs: Tensor<2>,
     /// `B × 1`: 1 where the step terminated the episode (not where it was truncated).
     pub terminated: Tensor<2>,
+    /// `B × 1`: 1 where the action was a demonstration's (`train.guide_envs`); `None` = none.
+    pub demo: Option<Tensor<2>>,
 }
 
 /// Losses of one update.
@@ -220,9 +226,18 @@ impl Td3 {
         let mut actor_loss = None;
         if self.updates % cfg.policy_delay as u64 == 0 {
             let pi = self.actor.forward(obs.clone()).tanh();
-            let x = Tensor::cat(vec![obs, pi], 1);
+            let x = Tensor::cat(vec![obs, pi.clone()], 1);
             let q = self.critic.q1.forward(x);
-            let loss = q.mean().neg();
+            let loss = match &b.demo {
+                Some(demo) if cfg.bc_weight > 0.0 => {
+                    // TD3+BC (Fujimoto & Gu 2021): −Q / mean|Q| + w · mean(demo · ‖π(s) − a‖²).
+                    let scale = q.clone().inner().abs().mean().into_scalar::<f32>().max(1.0);
+                    let diff = (pi - b.act.clone().autodiff()).powi_scalar(2).sum_dim(1);
+                    let bc = (diff * demo.clone().autodiff()).mean();
+                    q.mean().neg().div_scalar(scale) + bc.mul_scalar(cfg.bc_weight)
+                }
+                _ => q.mean().neg(),
+            };
             actor_loss = Some(loss.clone().inner().into_scalar::<f32>());
             let grads = GradientsParams::from_grads(loss.backward(), &self.actor);
             self.actor = self.actor_opt.step(cfg.actor_lr, self.actor.clone(), grads);

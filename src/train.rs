@@ -489,7 +489,14 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         }
         // step the batch (auto-reset inside; next_obs = final_obs)
         let s = env.step(actions.clone(), &device)?;
-        // store one batch of transitions per agent
+        // store one batch of transitions per agent (demonstration rows flagged)
+        let g = t.guide_envs as usize;
+        let demo_col = tensor2(
+            (0..n).map(|i| (i < g) as u8 as f32).collect(),
+            n,
+            1,
+            &device,
+        );
         for (r, replay) in replays.iter_mut().enumerate() {
             let vs: Vec<usize> = (0..nveh).filter(|v| role_of(cfg, *v) == r).collect();
             if vs.is_empty() {
@@ -507,6 +514,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
                 reward: cat(&|v| s.reward.clone().slice([0..n, v..v + 1])),
                 next_obs: cat(&|v| cols(&s.final_obs, v)),
                 terminated: cat(&|_| s.terminated.clone()),
+                demo: (t.guide_envs > 0).then(|| cat(&|_| demo_col.clone())),
             });
         }
         // train every agent

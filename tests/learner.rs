@@ -24,6 +24,7 @@ fn bandit_batch(n: usize, policy: Option<&Td3>, noise: f32, device: &Device) -> 
         reward: r,
         next_obs: s,
         terminated: Tensor::<2>::ones([n, 1], device),
+        demo: None,
     };
     (b, mean)
 }
@@ -75,6 +76,7 @@ fn replay_wraps_around_and_samples_stored_rows() {
             reward: t.clone(),
             next_obs: t.clone(),
             terminated: t,
+            demo: None,
         });
     }
     assert_eq!(r.len(), 5);
@@ -87,4 +89,55 @@ fn replay_wraps_around_and_samples_stored_rows() {
     assert_eq!(seen, vec![4, 5, 6, 7, 8]);
     let a = s.act.into_data().as_slice::<f32>().unwrap().to_vec();
     assert_eq!(a, got, "fields of one row stay together");
+}
+
+/// With `bc_weight` the actor imitates demonstration rows where the critic gives no direction: a
+/// constant reward (−1, so the Q normalisation is well defined), demonstrations acting `a = −s`, so the behaviour-cloning term alone decides.
+/// Without demonstration flags the same updates leave the actor where it was.
+#[test]
+fn behaviour_cloning_term_pulls_the_actor_to_demonstrated_actions() {
+    let device = Device::flex();
+    device.seed(3);
+    let train = |bc: f32, flagged: bool| {
+        let cfg = Td3Config {
+            hidden: [32, 32],
+            critic_lr: 1e-3,
+            batch_size: 128,
+            bc_weight: bc,
+            ..Td3Config::default()
+        };
+        let mut agent = Td3::new(2, 2, cfg.clone(), &device);
+        let s = Tensor::<2>::random([2048, 2], Distribution::Uniform(-0.8, 0.8), &device);
+        let b = Batch {
+            obs: s.clone(),
+            act: s.clone().neg(),
+            reward: Tensor::<2>::ones([2048, 1], &device).neg(),
+            next_obs: s.clone(),
+            terminated: Tensor::<2>::ones([2048, 1], &device),
+            demo: Some(if flagged {
+                Tensor::<2>::ones([2048, 1], &device)
+            } else {
+                Tensor::<2>::zeros([2048, 1], &device)
+            }),
+        };
+        let mut replay = Replay::new(4096, 2, 2, &device);
+        replay.push(&b);
+        for _ in 0..400 {
+            let batch = replay.sample(cfg.batch_size, agent.key());
+            agent.update(&batch);
+        }
+        let err = (agent.act(s.clone()) + s).powi_scalar(2).sum_dim(1).mean();
+        err.into_scalar::<f32>()
+    };
+    let imitating = train(5.0, true);
+    let unflagged = train(5.0, false);
+    // An actor that outputs ~0 is 2 · 0.8² / 3 ≈ 0.43 away from the demonstrations.
+    assert!(
+        imitating < 0.03,
+        "squared error to the demonstrations: {imitating} (without flags {unflagged})"
+    );
+    assert!(
+        unflagged > 5.0 * imitating,
+        "without flags: {unflagged} vs {imitating}"
+    );
 }
