@@ -230,7 +230,7 @@ impl Td3 {
             let q = self.critic.q1.forward(x);
             let loss = match &b.demo {
                 Some(demo) if cfg.bc_weight > 0.0 => {
-                    // TD3+BC (Fujimoto & Gu 2021): −Q / mean|Q| + w · mean(demo · ‖π(s) − a‖²).
+                    // TD3+BC (Fujimoto & Gu 2021): −Q / max(mean|Q|, 1) + w · mean(demo · ‖π(s) − a‖²).
                     let scale = q.clone().inner().abs().mean().into_scalar::<f32>().max(1.0);
                     let diff = (pi - b.act.clone().autodiff()).powi_scalar(2).sum_dim(1);
                     let bc = (diff * demo.clone().autodiff()).mean();
