@@ -73,8 +73,8 @@ pub fn role_dims(cfg: &Config) -> [usize; 3] {
     d
 }
 
-/// Loads a shipped policy folder (`metadata.toml` + `<role>.safetensors`) or a run directory
-/// (`config.toml` + `checkpoints/latest`).
+/// Loads a shipped policy folder (`metadata.toml` + `<role>.safetensors`), a run directory
+/// (`config.toml` + `checkpoints/latest`) or one of its checkpoints (`checkpoints/step_<k>`).
 pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
     let meta_path = dir.join("metadata.toml");
     let (meta, files): (PolicyMeta, Vec<PathBuf>) = if meta_path.exists() {
@@ -95,12 +95,21 @@ pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
             .map(|r| dir.join(format!("{r}.safetensors")))
             .collect();
         (meta, files)
-    } else if dir.join("checkpoints").join("latest").exists() {
+    } else if dir.join("checkpoints").join("latest").exists()
+        || dir.join(ROLES[0]).join("actor.bpk").exists()
+    {
+        // A run directory (its latest checkpoint) or one checkpoint `RUN/checkpoints/step_<k>`.
+        let (run, ck) = if dir.join("checkpoints").join("latest").exists() {
+            let latest = dir.join("checkpoints").join("latest");
+            let name = std::fs::read_to_string(&latest)
+                .map_err(|e| InputError::new(format!("{}: {e}", latest.display())))?;
+            (dir.to_path_buf(), dir.join("checkpoints").join(name.trim()))
+        } else {
+            let run = dir.parent().and_then(Path::parent).unwrap_or(dir).to_path_buf();
+            (run, dir.to_path_buf())
+        };
+        let dir = run.as_path();
         let cfg = Config::from_file(&dir.join("config.toml"))?;
-        let latest = dir.join("checkpoints").join("latest");
-        let name = std::fs::read_to_string(&latest)
-            .map_err(|e| InputError::new(format!("{}: {e}", latest.display())))?;
-        let ck = dir.join("checkpoints").join(name.trim());
         let steps = std::fs::read_to_string(ck.join("step"))
             .ok()
             .and_then(|s| s.trim().parse().ok())
@@ -111,14 +120,14 @@ pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
             wall_s: summary.as_ref().map_or(0.0, |s| s.0),
             device: summary.map_or_else(|| "unknown".into(), |s| s.1),
             seed: cfg.seed,
-            source: dir.display().to_string(),
+            source: ck.display().to_string(),
             config: cfg,
         };
         let files = ROLES.iter().map(|r| ck.join(r).join("actor.bpk")).collect();
         (meta, files)
     } else {
         return Err(InputError::new(format!(
-            "--policy {}: not a policy folder (no metadata.toml) nor a run directory (no checkpoints/latest)",
+            "--policy {}: not a policy folder (no metadata.toml), a run directory (no checkpoints/latest) or a checkpoint (no leader/actor.bpk)",
             dir.display()
         )));
     };
