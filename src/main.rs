@@ -169,6 +169,9 @@ enum Command {
         /// Policy folder to write (e.g. policies/approach1).
         #[arg(long)]
         out: PathBuf,
+        /// Where it trained, for runs that did not record it (before summary.json existed).
+        #[arg(long)]
+        trained_on: Option<String>,
     },
     /// Draws a run's training curves (PNG and SVG) from its metrics.csv.
     Plot {
@@ -337,9 +340,16 @@ fn run(cli: Cli) -> Result<(), InputError> {
             print!("{out}");
             Ok(())
         }
-        Command::Export { run, out } => {
+        Command::Export {
+            run,
+            out,
+            trained_on,
+        } => {
             let dev = burn::tensor::Device::flex();
-            let p = shoal::policy::load(&run, &dev)?;
+            let mut p = shoal::policy::load(&run, &dev)?;
+            if let Some(d) = trained_on {
+                p.meta.device = d;
+            }
             shoal::policy::export(&p, &out)?;
             println!(
                 "exported {} ({} steps, {:.0} s on {}) to {}",

@@ -105,7 +105,11 @@ pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
                 .map_err(|e| InputError::new(format!("{}: {e}", latest.display())))?;
             (dir.to_path_buf(), dir.join("checkpoints").join(name.trim()))
         } else {
-            let run = dir.parent().and_then(Path::parent).unwrap_or(dir).to_path_buf();
+            let run = dir
+                .parent()
+                .and_then(Path::parent)
+                .unwrap_or(dir)
+                .to_path_buf();
             (run, dir.to_path_buf())
         };
         let dir = run.as_path();
@@ -117,7 +121,9 @@ pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
         let summary = read_summary(dir);
         let meta = PolicyMeta {
             steps,
-            wall_s: summary.as_ref().map_or(0.0, |s| s.0),
+            wall_s: wall_until(dir, steps, &cfg)
+                .or(summary.as_ref().map(|s| s.0))
+                .unwrap_or(0.0),
             device: summary.map_or_else(|| "unknown".into(), |s| s.1),
             seed: cfg.seed,
             source: ck.display().to_string(),
@@ -170,6 +176,29 @@ pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
         meta,
         dir: dir.to_path_buf(),
     })
+}
+
+/// Training wall time up to batched step `step`, summed from `metrics.csv` (each row covers the
+/// steps since the previous one at its `charts/SPS`).
+fn wall_until(run: &Path, step: u64, cfg: &Config) -> Option<f64> {
+    let text = std::fs::read_to_string(run.join("metrics.csv")).ok()?;
+    let mut lines = text.lines();
+    let sps_col = lines.next()?.split(',').position(|h| h == "charts/SPS")?;
+    let (mut wall, mut prev) = (0.0, 0u64);
+    for l in lines {
+        let cells: Vec<&str> = l.split(',').collect();
+        let k: u64 = cells.first()?.parse().ok()?;
+        if k > step {
+            break;
+        }
+        let sps: f64 = cells.get(sps_col)?.parse().ok()?;
+        // A resumed run restarts its rows' step counter from the checkpoint: never count back.
+        if k > prev && sps > 0.0 {
+            wall += (k - prev) as f64 * cfg.envs as f64 / sps;
+        }
+        prev = prev.max(k);
+    }
+    Some(wall)
 }
 
 /// `(wall_s, device)` from a run's `summary.json`, when training wrote one.
