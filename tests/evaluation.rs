@@ -483,3 +483,25 @@ fn a_run_exports_to_a_policy_folder_that_eval_and_plot_accept() {
     assert_input_error(&o, &["metrics.csv"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_shipped_approach_1_policy_loads_and_flies_the_formation() {
+    let dir = shoal::policy::shipped_dir(1);
+    let device = Device::flex();
+    let p = load(&dir, &device).unwrap();
+    assert_eq!(p.meta.config.approach, 1);
+    assert!(p.meta.steps > 0 && p.meta.wall_s > 0.0, "{:?}", p.meta.steps);
+    let req = Request {
+        cfg: &p.meta.config,
+        episodes: 128,
+        seed: 99,
+        scenario: None,
+        record: 0,
+        wgsl: None,
+    };
+    let (recs, _) = run(&req, &mut Controller::Policy(&p, device)).unwrap();
+    let m = metrics(&recs, 0.5);
+    // Measured over 10 000 episodes: ~94 % (docs/RESULTS.md); 128 episodes leave room for chance.
+    assert!(m.success_rate > 0.8, "{m}");
+    assert!(m.formation_dist_rmse_m < 4.0, "{m}");
+}
