@@ -187,6 +187,7 @@ fn baseline_flies_obstacle_free_scenarios_to_the_target_in_formation() {
             seed: 1,
             scenario: Some(s),
             record: 1,
+            wgsl: None,
         };
         let (recs, traces) = run(&req, &mut Controller::Baseline).unwrap();
         let m = metrics(&recs, 0.5);
@@ -211,6 +212,7 @@ fn baseline_beats_doing_nothing_on_random_episodes() {
         seed: 7,
         scenario: None,
         record: 0,
+        wgsl: None,
     };
     let (recs, _) = run(&req, &mut Controller::Baseline).unwrap();
     let m = metrics(&recs, 0.5);
@@ -285,6 +287,7 @@ fn five_vehicles_fly_on_the_three_role_policies() {
         seed: 1,
         scenario: Some(s),
         record: 1,
+        wgsl: None,
     };
     let (recs, traces) = run(&req, &mut Controller::Policy(&p, device)).unwrap();
     let roles: Vec<usize> = recs[0].returns.iter().map(|r| r.0).collect();
@@ -490,7 +493,11 @@ fn the_shipped_approach_1_policy_loads_and_flies_the_formation() {
     let device = Device::flex();
     let p = load(&dir, &device).unwrap();
     assert_eq!(p.meta.config.approach, 1);
-    assert!(p.meta.steps > 0 && p.meta.wall_s > 0.0, "{:?}", p.meta.steps);
+    assert!(
+        p.meta.steps > 0 && p.meta.wall_s > 0.0,
+        "{:?}",
+        p.meta.steps
+    );
     let req = Request {
         cfg: &p.meta.config,
         episodes: 128,
