@@ -15,44 +15,60 @@ use crate::figures::write_scenario;
 use crate::policy::{Policy, load, shipped_dir};
 use crate::scenario::{self, Scenario};
 
-/// Flags of `trainer eval`.
-#[derive(Clone, Debug, Default)]
+/// Flags of `trainer eval` (parsed by clap in `main.rs`).
+#[derive(Clone, Debug, clap::Args)]
 pub struct EvalOptions {
-    /// `--policy DIR`.
+    /// Policy folder (`metadata.toml` + safetensors), run directory or checkpoint; default: the
+    /// shipped policy of the approach (`policies/approach<A>`).
+    #[arg(long)]
     pub policy: Option<PathBuf>,
-    /// `--baseline`.
+    /// The classical controller instead of a learned policy.
+    #[arg(long)]
     pub baseline: bool,
-    /// `--approach`.
+    /// Obstacle-avoidance approach, 1 or 2 (picks the shipped policy).
+    #[arg(long)]
     pub approach: Option<u8>,
-    /// `--episodes`.
+    /// Episodes (per scenario unless the scenario sets its own).
+    #[arg(long, default_value_t = 1000)]
     pub episodes: usize,
-    /// `--scenario NAME|GROUP`.
+    /// A named scenario or group of the paper's registry (`all`, `fig9`, `fig11`, ...).
+    #[arg(long)]
     pub scenario: Option<String>,
-    /// `--scenarios FILE`.
+    /// A scenario file (TOML, `[[scenario]]` tables).
+    #[arg(long)]
     pub scenarios: Option<PathBuf>,
-    /// `--current`, `--delay`, `--nav-error`.
+    /// Ocean current (the config's random 0-0.3 m/s law) in every episode.
+    #[arg(long)]
     pub current: bool,
-    /// `--delay`.
+    /// Communication delay in every episode.
+    #[arg(long)]
     pub delay: bool,
-    /// `--nav-error`.
+    /// Navigation error in every episode.
+    #[arg(long)]
     pub nav_error: bool,
-    /// `--seed`.
+    /// Seed of the evaluation episodes.
+    #[arg(long, default_value_t = 20261212)]
     pub seed: u64,
-    /// `--json`.
+    /// Print exactly one JSON object instead of a table.
+    #[arg(long)]
     pub json: bool,
-    /// `--plots DIR`.
+    /// Also draw each scenario's figures (PNG and SVG) and write its trace CSV here.
+    #[arg(long)]
     pub plots: Option<PathBuf>,
-    /// `--config FILE`: the episodes' configuration for `--baseline`.
+    /// With --baseline: the episodes' config (default: the shipped policy's).
+    #[arg(long)]
     pub config: Option<PathBuf>,
-    /// `--five-vehicles`: random episodes with the five-vehicle tree.
+    /// Random episodes with five vehicles (F1 leads F3, F2 leads F4) on the three-role policies.
+    #[arg(long)]
     pub five_vehicles: bool,
-    /// `--device`: where the environment and the actors run.
-    pub device: DeviceChoice,
+    /// Where episodes and actors run: cpu (the CPU reference), gpu, software, or auto.
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
 }
 
 /// Runs `trainer eval`; returns what goes to stdout.
 pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
-    let opened = open(o.device)?;
+    let opened = open(o.device.parse::<DeviceChoice>()?)?;
     let (device, wgsl) = match &opened {
         Opened::Wgpu(d) => (d.device.clone(), Some((&d.device, d.max_binding))),
         Opened::Cpu => (Device::flex(), None),

@@ -96,40 +96,41 @@ pub fn trajectory(main: &Trace, nominal: Option<&Trace>, title: &str) -> Figure 
     }
 }
 
-/// Surge, sway, yaw rate, heading, thrust and rudder of every vehicle over time.
-pub fn states(tr: &Trace, title: &str) -> Figure {
+/// One panel of a per-vehicle quantity `f(sample, vehicle)` over time.
+fn time_panel(tr: &Trace, title: &str, ylabel: &str, f: &dyn Fn(usize, usize) -> f64) -> Panel {
     let nveh = tr.veh.first().map_or(0, Vec::len);
-    let panel = |title: &str, ylabel: &str, f: &dyn Fn(usize, usize) -> f64| Panel {
+    Panel {
         title: title.into(),
         xlabel: "time, s".into(),
         ylabel: ylabel.into(),
         series: (0..nveh)
             .map(|v| {
-                series(
-                    vehicle_name(v),
-                    v,
-                    false,
-                    (0..tr.t.len()).map(|k| (tr.t[k] as f64, f(k, v))).collect(),
-                )
+                let pts = (0..tr.t.len()).map(|k| (tr.t[k] as f64, f(k, v))).collect();
+                series(vehicle_name(v), v, false, pts)
             })
             .collect(),
         ..Panel::default()
-    };
+    }
+}
+
+/// Surge, sway, yaw rate, heading, thrust and rudder of every vehicle over time.
+pub fn states(tr: &Trace, title: &str) -> Figure {
+    let deg = |x: f32| (x as f64).to_degrees();
     Figure {
         title: title.into(),
         panels: vec![
-            panel("Surge velocity u", "u, m/s", &|k, v| tr.veh[k][v][3] as f64),
-            panel("Sway velocity v", "v, m/s", &|k, v| tr.veh[k][v][4] as f64),
-            panel("Yaw rate r", "r, deg/s", &|k, v| {
-                (tr.veh[k][v][5] as f64).to_degrees()
+            time_panel(tr, "Surge velocity u", "u, m/s", &|k, v| {
+                tr.veh[k][v][3] as f64
             }),
-            panel("Heading psi", "psi, deg", &|k, v| {
-                (tr.veh[k][v][2] as f64).to_degrees()
+            time_panel(tr, "Sway velocity v", "v, m/s", &|k, v| {
+                tr.veh[k][v][4] as f64
             }),
-            panel("Propeller thrust X_prop", "X_prop, N", &|k, v| {
+            time_panel(tr, "Yaw rate r", "r, deg/s", &|k, v| deg(tr.veh[k][v][5])),
+            time_panel(tr, "Heading psi", "psi, deg", &|k, v| deg(tr.veh[k][v][2])),
+            time_panel(tr, "Propeller thrust X_prop", "X_prop, N", &|k, v| {
                 tr.inputs[k][v][0] as f64
             }),
-            panel("Rudder angle delta_r", "delta_r, deg", &|k, v| {
+            time_panel(tr, "Rudder angle delta_r", "delta_r, deg", &|k, v| {
                 tr.inputs[k][v][1] as f64
             }),
         ],
@@ -139,36 +140,15 @@ pub fn states(tr: &Trace, title: &str) -> Figure {
 
 /// Navigation errors on x, y and ψ of every vehicle.
 pub fn nav_errors(tr: &Trace, title: &str) -> Figure {
-    let nveh = tr.veh.first().map_or(0, Vec::len);
-    let panel = |title: &str, ylabel: &str, a: usize, scale: f64| Panel {
-        title: title.into(),
-        xlabel: "time, s".into(),
-        ylabel: ylabel.into(),
-        series: (0..nveh)
-            .map(|v| {
-                series(
-                    vehicle_name(v),
-                    v,
-                    false,
-                    (0..tr.t.len())
-                        .map(|k| (tr.t[k] as f64, scale * tr.nav_error[k][v][a] as f64))
-                        .collect(),
-                )
-            })
-            .collect(),
-        ..Panel::default()
-    };
+    let e = |k: usize, v: usize, a: usize| tr.nav_error[k][v][a] as f64;
     Figure {
         title: title.into(),
         panels: vec![
-            panel("Navigation error in x", "e_x, m", 0, 1.0),
-            panel("Navigation error in y", "e_y, m", 1, 1.0),
-            panel(
-                "Navigation error in psi",
-                "e_psi, deg",
-                2,
-                180.0 / std::f64::consts::PI,
-            ),
+            time_panel(tr, "Navigation error in x", "e_x, m", &|k, v| e(k, v, 0)),
+            time_panel(tr, "Navigation error in y", "e_y, m", &|k, v| e(k, v, 1)),
+            time_panel(tr, "Navigation error in psi", "e_psi, deg", &|k, v| {
+                e(k, v, 2).to_degrees()
+            }),
         ],
         cols: 3,
     }

@@ -113,54 +113,7 @@ enum Command {
         write_config: Option<PathBuf>,
     },
     /// Measures a trained policy (or the classical baseline) over many batched episodes.
-    Eval {
-        /// Policy folder (`metadata.toml` + safetensors) or run directory; default: the shipped
-        /// policy of the approach (`policies/approach<A>`).
-        #[arg(long)]
-        policy: Option<PathBuf>,
-        /// The classical controller instead of a learned policy.
-        #[arg(long)]
-        baseline: bool,
-        /// Obstacle-avoidance approach, 1 or 2 (picks the shipped policy).
-        #[arg(long)]
-        approach: Option<u8>,
-        /// Episodes (per scenario unless the scenario sets its own).
-        #[arg(long, default_value_t = 1000)]
-        episodes: usize,
-        /// A named scenario or group of the paper's registry (`all`, `fig9`, `fig11`, ...).
-        #[arg(long)]
-        scenario: Option<String>,
-        /// A scenario file (TOML, `[[scenario]]` tables).
-        #[arg(long)]
-        scenarios: Option<PathBuf>,
-        /// Ocean current (the config's random 0-0.3 m/s law) in every episode.
-        #[arg(long)]
-        current: bool,
-        /// Communication delay in every episode.
-        #[arg(long)]
-        delay: bool,
-        /// Navigation error in every episode.
-        #[arg(long)]
-        nav_error: bool,
-        /// Seed of the evaluation episodes.
-        #[arg(long, default_value_t = 20261212)]
-        seed: u64,
-        /// Print exactly one JSON object instead of a table.
-        #[arg(long)]
-        json: bool,
-        /// Also draw each scenario's figures (PNG and SVG) and write its trace CSV here.
-        #[arg(long)]
-        plots: Option<PathBuf>,
-        /// With --baseline: the episodes' config (default: the shipped policy's).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Random episodes with five vehicles (F1 leads F3, F2 leads F4) on the three-role policies.
-        #[arg(long)]
-        five_vehicles: bool,
-        /// Where episodes and actors run: cpu (the CPU reference), gpu, software, or auto.
-        #[arg(long, default_value = "cpu")]
-        device: String,
-    },
+    Eval(shoal::eval_cli::EvalOptions),
     /// Copies a run's latest actors into a policy folder (safetensors + metadata.toml).
     Export {
         /// Run directory.
@@ -303,41 +256,8 @@ fn run(cli: Cli) -> Result<(), InputError> {
             println!("{stats}");
             Ok(())
         }
-        Command::Eval {
-            policy,
-            baseline,
-            approach,
-            episodes,
-            scenario,
-            scenarios,
-            current,
-            delay,
-            nav_error,
-            seed,
-            json,
-            plots,
-            config,
-            five_vehicles,
-            device,
-        } => {
-            let out = shoal::eval_cli::eval_command(&shoal::eval_cli::EvalOptions {
-                policy,
-                baseline,
-                approach,
-                episodes,
-                scenario,
-                scenarios,
-                current,
-                delay,
-                nav_error,
-                seed,
-                json,
-                plots,
-                config,
-                five_vehicles,
-                device: device.parse()?,
-            })?;
-            print!("{out}");
+        Command::Eval(o) => {
+            print!("{}", shoal::eval_cli::eval_command(&o)?);
             Ok(())
         }
         Command::Export {

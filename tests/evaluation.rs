@@ -4,7 +4,6 @@
 //! three-role policies, and figures that are valid PNG and SVG with labelled axes.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use burn::tensor::{Device, Tensor, TensorData};
 use shoal::config::Config;
@@ -14,25 +13,8 @@ use shoal::policy::{Policy, PolicyMeta, export, load, role_dims};
 use shoal::scenario::{self, Scenario};
 use shoal::td3::{Mlp, Td3Config};
 
-fn trainer(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args(args)
-        .output()
-        .expect("run trainer")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn assert_input_error(o: &Output, must_contain: &[&str]) {
-    assert_eq!(o.status.code(), Some(2), "exit code; stderr: {}", stderr(o));
-    let err = stderr(o);
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    for s in must_contain {
-        assert!(err.contains(s), "`{s}` missing from: {err}");
-    }
-}
+mod common;
+use common::{assert_input_error, stderr, trainer};
 
 fn temp(tag: &str) -> PathBuf {
     let p = std::env::temp_dir().join(format!("shoal-eval-{tag}-{}", std::process::id()));
