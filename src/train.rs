@@ -467,6 +467,10 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         }
         // act: random until learning starts, then the policy plus OU noise
         let warmup = (step - 1) * n as u64 <= t.learning_starts && start_step == 0;
+        // A resumed run's replay starts empty: refill it with the policy's own transitions
+        // (`learning_starts` of them) before updating again, instead of overfitting a few rows.
+        let refilling =
+            start_step > 0 && (step - start_step - 1) * n as u64 <= t.learning_starts;
         let mut actions = if warmup {
             Tensor::<2>::random([n, nveh * 2], Distribution::Uniform(-1.0, 1.0), &device)
         } else {
@@ -518,7 +522,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
             });
         }
         // train every agent
-        if !warmup {
+        if !warmup && !refilling {
             for _ in 0..t.updates_per_step {
                 // The three agents are independent: on the CPU path their updates overlap on the
                 // cores (one thread each); on a wgpu device they are queued in turn.
