@@ -27,7 +27,21 @@ for a in 1 2; do
   done
   for ctl in learned baseline; do
     sel=(--approach "$a"); [ "$ctl" = baseline ] && sel+=(--baseline)
-    "$T" eval "${sel[@]}" --scenario all --json --plots "docs/figures/approach$a" > "$OUT/a${a}_scenarios_${ctl}.json"
+    "$T" eval "${sel[@]}" --scenario all --json > "$OUT/a${a}_scenarios_${ctl}.json"
   done
 done
+# Figures (kept small: trajectories of the learned policies, states for one scenario each, the
+# baseline on Fig 11's scenarios for comparison).
+F=docs/figures
+rm -rf "$F" && mkdir -p "$F"
+for g in fig9 fig10 fig11 fig17 fig19 five_vehicles; do
+  "$T" eval --approach 1 --scenario $g --plots "$F/approach1" > /dev/null
+done
+"$T" eval --approach 2 --scenario fig15 --plots "$F/approach2" > /dev/null
+"$T" eval --approach 1 --baseline --scenario fig11 --plots "$F/baseline" > /dev/null
+find "$F" -name '*_trace.csv' -delete
+find "$F" -name '*_states.*' ! -name 'obstacles_1_*' ! -name 'approach2_1_*' -delete
+"$T" plot --run policies/approach1 --out "$F/approach1" > /dev/null
+"$T" plot --run policies/approach2 --out "$F/approach2" > /dev/null
+du -sh "$F"
 python3 scripts/results_table.py "$OUT"

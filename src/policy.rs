@@ -1,5 +1,6 @@
 //! Trained policies as they ship: the three actors (`leader`, `left`, `right`) as safetensors
-//! files plus `metadata.toml` (the run's full config, training steps, wall time, device, seed), so
+//! files plus `metadata.toml` (the run's full config, training steps, wall time, device, seed) and
+//! the training curve (`metrics.csv`, up to the exported step), so
 //! `trainer eval` works from a clone with no training. [`load`] also reads a run directory (its
 //! latest checkpoint and `config.toml`), so a run can be evaluated before it is exported.
 
@@ -224,6 +225,30 @@ pub fn export(policy: &Policy, out: &Path) -> Result<(), InputError> {
             .save_into(&mut store)
             .map_err(|e| err(&tmp, e.to_string()))?;
         staged.push((tmp, fin));
+    }
+    // The training curve up to the exported step, so `trainer plot --run <policy folder>` works.
+    let source_run = Path::new(&policy.meta.source);
+    let csv = [source_run.to_path_buf(), source_run.join("../..")]
+        .iter()
+        .map(|d| d.join("metrics.csv"))
+        .find(|p| p.exists());
+    if let Some(csv) = csv {
+        let text = std::fs::read_to_string(&csv).map_err(|e| err(&csv, e.to_string()))?;
+        let kept: Vec<&str> = text
+            .lines()
+            .enumerate()
+            .filter(|(i, l)| {
+                *i == 0
+                    || l.split(',')
+                        .next()
+                        .and_then(|k| k.parse::<u64>().ok())
+                        .is_some_and(|k| k <= policy.meta.steps)
+            })
+            .map(|(_, l)| l)
+            .collect();
+        let tmp = out.join(".metrics.csv.tmp");
+        std::fs::write(&tmp, kept.join("\n") + "\n").map_err(|e| err(&tmp, e.to_string()))?;
+        staged.push((tmp, out.join("metrics.csv")));
     }
     let meta_fin = out.join("metadata.toml");
     let meta_tmp = out.join(".metadata.toml.tmp");
