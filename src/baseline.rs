@@ -178,20 +178,16 @@ impl Baseline {
                 );
             }
         }
-        // Followers keep off the arena's walls (the target lies on one; the leader must reach it).
-        if v > 0 {
-            let size = cfg.env.arena_size;
-            let (x, y) = (truth[0], truth[1]);
-            for wall in [[x, 0.0], [x, size], [0.0, y], [size, y]] {
-                push(
-                    &mut dir,
-                    goal,
-                    truth,
-                    [wall[0], wall[1], 0.0],
-                    1.0,
-                    10.0,
-                    g.k_obstacle,
-                );
+        // Keep off the arena's walls; the target lies on one, so the leader ignores the wall
+        // points near the target.
+        let size = cfg.env.arena_size;
+        let (x, y) = (truth[0], truth[1]);
+        for wall in [[x, 0.0], [x, size], [0.0, y], [size, y]] {
+            let near_target =
+                (wall[0] - row.target[0]).powi(2) + (wall[1] - row.target[1]).powi(2) < 1600.0;
+            if v > 0 || !near_target {
+                let w = [wall[0], wall[1], 0.0];
+                push(&mut dir, goal, truth, w, 1.0, 10.0, g.k_obstacle);
             }
         }
         let psi_d = dir[1].atan2(dir[0]);

@@ -469,8 +469,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         let warmup = (step - 1) * n as u64 <= t.learning_starts && start_step == 0;
         // A resumed run's replay starts empty: refill it with the policy's own transitions
         // (`learning_starts` of them) before updating again, instead of overfitting a few rows.
-        let refilling =
-            start_step > 0 && (step - start_step - 1) * n as u64 <= t.learning_starts;
+        let refilling = start_step > 0 && (step - start_step - 1) * n as u64 <= t.learning_starts;
         let mut actions = if warmup {
             Tensor::<2>::random([n, nveh * 2], Distribution::Uniform(-1.0, 1.0), &device)
         } else {

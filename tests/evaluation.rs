@@ -438,7 +438,11 @@ fn a_run_exports_to_a_policy_folder_that_eval_and_plot_accept() {
         "{meta}"
     );
     let curve = std::fs::read_to_string(pol.join("metrics.csv")).unwrap();
-    assert_eq!(curve.lines().count(), 1 + 3, "header + rows at steps 20, 40, 60");
+    assert_eq!(
+        curve.lines().count(),
+        1 + 3,
+        "header + rows at steps 20, 40, 60"
+    );
     // The exported folder and the run directory evaluate to the same numbers.
     let eval = |p: &Path| {
         let o = trainer(&[
