@@ -500,3 +500,26 @@ fn the_shipped_approach_1_policy_loads_and_flies_the_formation() {
     assert!(m.success_rate > 0.8, "{m}");
     assert!(m.formation_dist_rmse_m < 4.0, "{m}");
 }
+
+#[test]
+fn a_scenario_current_is_centred_on_its_mean_and_switches_the_disturbances_on() {
+    let cfg = Config::default();
+    let s = &scenario::named("current_1").unwrap()[0];
+    let c = s.config(&cfg, "registry").unwrap();
+    assert!(c.current.enabled && !c.delay.enabled);
+    // The Gauss–Markov process reverts to the middle of its bounds: that must be the mean.
+    let mid = 0.5 * (c.current.speed_range[0] + c.current.speed_range[1]);
+    assert!((mid - 0.2).abs() < 1e-6, "{:?}", c.current.speed_range);
+    let dmid = 0.5 * (c.current.direction_range_deg[0] + c.current.direction_range_deg[1]);
+    assert!((dmid - 120.0).abs() < 1e-4);
+    let d = &scenario::named("delay_nav").unwrap()[0];
+    let c = d.config(&cfg, "registry").unwrap();
+    assert!(c.delay.enabled && c.nav_error.enabled && !c.current.enabled);
+    // Without disturbances a scenario runs once; with them, as many episodes as asked.
+    let free = &scenario::named("free_q1").unwrap()[0];
+    assert_eq!(free.episodes_or(500, &cfg), 1);
+    let mut noisy = cfg.clone();
+    noisy.nav_error.enabled = true;
+    assert_eq!(free.episodes_or(500, &noisy), 500);
+    assert_eq!(d.episodes_or(500, &cfg), 100, "its own `episodes`");
+}
