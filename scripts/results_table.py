@@ -1,9 +1,13 @@
 """Markdown tables from the JSON files scripts/results.sh writes (stdlib only)."""
 import json
+import re
 import pathlib
 import sys
 
 out = pathlib.Path(sys.argv[1])
+# Scenario rows in the registry's order.
+registry = pathlib.Path(__file__).resolve().parent.parent / "scenarios" / "paper.toml"
+order = re.findall(r'^name = "([^"]+)"', registry.read_text(), re.M)
 
 
 def pct(m, k):
@@ -38,7 +42,7 @@ for a in (1, 2):
     if l.exists() and b.exists():
         L = json.loads(l.read_text())["scenarios"]
         B = json.loads(b.read_text())["scenarios"]
-        for name in L:
+        for name in sorted(L, key=lambda n: order.index(n) if n in order else len(order)):
             x, y = L[name], B[name]
             print(f"| {name} | {x['episodes']} | {100 * x['success_rate']:.0f} / {100 * y['success_rate']:.0f} | "
                   f"{num(x, 'formation_dist_rmse_m')} / {num(y, 'formation_dist_rmse_m')} | "
