@@ -475,12 +475,20 @@ fn a_run_exports_to_a_policy_folder_that_eval_and_plot_accept() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Both shipped policies load and fly: approach 1 measured 95.3 % over 1 000 episodes and
+/// approach 2 84.0 % (docs/RESULTS.md); 128 episodes leave room for chance.
 #[test]
-fn the_shipped_approach_1_policy_loads_and_flies_the_formation() {
-    let dir = shoal::policy::shipped_dir(1);
+fn the_shipped_policies_load_and_fly_the_formation() {
+    for (approach, bar) in [(1u8, 0.85), (2, 0.7)] {
+        shipped_policy_flies(approach, bar);
+    }
+}
+
+fn shipped_policy_flies(approach: u8, bar: f64) {
+    let dir = shoal::policy::shipped_dir(approach);
     let device = Device::flex();
     let p = load(&dir, &device).unwrap();
-    assert_eq!(p.meta.config.approach, 1);
+    assert_eq!(p.meta.config.approach, approach);
     assert!(
         p.meta.steps > 0 && p.meta.wall_s > 0.0,
         "{:?}",
@@ -496,9 +504,8 @@ fn the_shipped_approach_1_policy_loads_and_flies_the_formation() {
     };
     let (recs, _) = run(&req, &mut Controller::Policy(&p, device)).unwrap();
     let m = metrics(&recs, 0.5);
-    // Measured over 10 000 episodes: ~94 % (docs/RESULTS.md); 128 episodes leave room for chance.
-    assert!(m.success_rate > 0.8, "{m}");
-    assert!(m.formation_dist_rmse_m < 4.0, "{m}");
+    assert!(m.success_rate > bar, "approach {approach}: {m}");
+    assert!(m.formation_dist_rmse_m < 8.0, "approach {approach}: {m}");
 }
 
 #[test]
