@@ -134,9 +134,11 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
     if o.five_vehicles {
         cfg.formation = scenario::five_vehicle_formation();
     }
-    cfg.current.enabled |= o.current;
-    cfg.delay.enabled |= o.delay;
-    cfg.nav_error.enabled |= o.nav_error;
+    // The conditions are the flags' (and a scenario's), not the training config's: a policy
+    // trained with a current is still measured without one unless `--current` is given.
+    cfg.current.enabled = o.current;
+    cfg.delay.enabled = o.delay;
+    cfg.nav_error.enabled = o.nav_error;
     let scenarios: Vec<Scenario> = match (&o.scenario, &o.scenarios) {
         (Some(_), Some(_)) => {
             return Err(InputError::new(
