@@ -201,10 +201,7 @@ impl Baseline {
         let idx = i * p.nveh + v;
         self.integral[idx] = (self.integral[idx] + e * h).clamp(-20.0, 20.0);
         let x = trim(v_cmd) + g.k_speed * e + g.ki_speed * self.integral[idx];
-        let l = p.limits;
-        let mid = 0.5 * (l.thrust[0] + l.thrust[1]);
-        let half = 0.5 * (l.thrust[1] - l.thrust[0]);
-        (((x - mid) / half).clamp(-1.0, 1.0), rudder)
+        (p.limits.thrust_to_action(x), rudder)
     }
 }
 

@@ -884,13 +884,12 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
     let ext = cfg.observation == ObservationKind::Extended;
     let vd = cfg.env.desired_speed;
     let r_det = cfg.env.detection_range;
-    let now = |v: usize| row.ring[row.head * nveh + v];
     let ago =
         |v: usize, lag: usize| row.ring[((row.head + p.ring_len - lag) % p.ring_len) * nveh + v];
     let mut slots = [SonarSlot::EMPTY; MAX_SLOTS];
     for v in 0..nveh {
         let o = &mut obs[p.obs_offset[v]..p.obs_offset[v] + p.obs_dim[v]];
-        let me = now(v);
+        let me = own_measurement(p, row, v);
         let truth = &row.veh[v];
         let senses = v == 0 || cfg.approach == 1;
         if senses {

@@ -12,7 +12,7 @@ use crate::device::{DeviceChoice, Opened, open};
 use crate::error::InputError;
 use crate::eval::{Controller, EvalMetrics, Request, Trace, metrics, run};
 use crate::figures::write_scenario;
-use crate::policy::{Policy, load, shipped_dir};
+use crate::policy::{Policy, load, read_meta, shipped_dir};
 use crate::scenario::{self, Scenario};
 
 /// Flags of `trainer eval` (parsed by clap in `main.rs`).
@@ -114,10 +114,9 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
             let a = o.approach.unwrap_or(1);
             let mut c = match &o.config {
                 Some(f) => Config::from_file(f)?,
-                None => match load(&shipped_dir(a), &device) {
-                    Ok(p) => p.meta.config,
-                    Err(_) => Config::embedded(),
-                },
+                None => {
+                    read_meta(&shipped_dir(a)).map_or_else(|_| Config::embedded(), |m| m.config)
+                }
             };
             if o.config.is_none() || o.approach.is_some() {
                 c.approach = a;

@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::Config;
 use crate::env::obs_dim;
 use crate::error::InputError;
+use crate::figures::read_metrics;
 use crate::td3::Mlp;
 use crate::train::{ROLES, role_of};
 
@@ -77,20 +78,8 @@ pub fn role_dims(cfg: &Config) -> [usize; 3] {
 /// Loads a shipped policy folder (`metadata.toml` + `<role>.safetensors`), a run directory
 /// (`config.toml` + `checkpoints/latest`) or one of its checkpoints (`checkpoints/step_<k>`).
 pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
-    let meta_path = dir.join("metadata.toml");
-    let (meta, files): (PolicyMeta, Vec<PathBuf>) = if meta_path.exists() {
-        let text = std::fs::read_to_string(&meta_path)
-            .map_err(|e| InputError::new(format!("{}: {e}", meta_path.display())))?;
-        let meta: PolicyMeta = toml::from_str(&text).map_err(|e| {
-            InputError::new(format!(
-                "{}: {}",
-                meta_path.display(),
-                e.message().lines().next().unwrap_or("invalid TOML")
-            ))
-        })?;
-        meta.config.validate().map_err(|(k, m)| {
-            InputError::new(format!("{}: key `config.{k}`: {m}", meta_path.display()))
-        })?;
+    let (meta, files): (PolicyMeta, Vec<PathBuf>) = if dir.join("metadata.toml").exists() {
+        let meta = read_meta(dir)?;
         let files = ROLES
             .iter()
             .map(|r| dir.join(format!("{r}.safetensors")))
@@ -179,25 +168,36 @@ pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
     })
 }
 
+/// A policy folder's `metadata.toml` (without loading its networks).
+pub fn read_meta(dir: &Path) -> Result<PolicyMeta, InputError> {
+    let path = dir.join("metadata.toml");
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| InputError::new(format!("{}: {e}", path.display())))?;
+    let meta: PolicyMeta = toml::from_str(&text).map_err(|e| {
+        InputError::new(format!(
+            "{}: {}",
+            path.display(),
+            e.message().lines().next().unwrap_or("invalid TOML")
+        ))
+    })?;
+    meta.config
+        .validate()
+        .map_err(|(k, m)| InputError::new(format!("{}: key `config.{k}`: {m}", path.display())))?;
+    Ok(meta)
+}
+
 /// Training wall time up to batched step `step`, summed from `metrics.csv` (each row covers the
 /// steps since the previous one at its `charts/SPS`).
 fn wall_until(run: &Path, step: u64, cfg: &Config) -> Option<f64> {
-    let text = std::fs::read_to_string(run.join("metrics.csv")).ok()?;
-    let mut lines = text.lines();
-    let sps_col = lines.next()?.split(',').position(|h| h == "charts/SPS")?;
-    let (mut wall, mut prev) = (0.0, 0u64);
-    for l in lines {
-        let cells: Vec<&str> = l.split(',').collect();
-        let k: u64 = cells.first()?.parse().ok()?;
-        if k > step {
-            break;
-        }
-        let sps: f64 = cells.get(sps_col)?.parse().ok()?;
+    let (header, rows) = read_metrics(&run.join("metrics.csv")).ok()?;
+    let sps_col = header.iter().position(|h| h == "charts/SPS")?;
+    let (mut wall, mut prev) = (0.0, 0.0);
+    for r in rows.iter().take_while(|r| r[0] <= step as f64) {
         // A resumed run restarts its rows' step counter from the checkpoint: never count back.
-        if k > prev && sps > 0.0 {
-            wall += (k - prev) as f64 * cfg.envs as f64 / sps;
+        if r[0] > prev && r[sps_col] > 0.0 {
+            wall += (r[0] - prev) * cfg.envs as f64 / r[sps_col];
         }
-        prev = prev.max(k);
+        prev = f64::max(prev, r[0]);
     }
     Some(wall)
 }
@@ -263,16 +263,4 @@ pub fn export(policy: &Policy, out: &Path) -> Result<(), InputError> {
         std::fs::rename(&tmp, &fin).map_err(|e| err(&fin, e.to_string()))?;
     }
     Ok(())
-}
-
-/// The actor forward pass on raw slices of a role's observations (for controllers outside burn).
-pub fn act_host(policy: &Policy, r: usize, obs: Vec<f32>, dim: usize, device: &Device) -> Vec<f32> {
-    let n = obs.len() / dim.max(1);
-    let t = Tensor::<2>::from_data(burn::tensor::TensorData::new(obs, [n, dim]), device);
-    policy
-        .act(r, t)
-        .into_data()
-        .as_slice::<f32>()
-        .expect("f32")
-        .to_vec()
 }

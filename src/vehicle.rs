@@ -130,6 +130,15 @@ impl ActuatorLimits {
         let half = 0.5 * (self.thrust[1] - self.thrust[0]);
         (mid + half * at, self.rudder_max * ar)
     }
+
+    /// The normalised thrust action (clamped to `[-1, 1]`) that asks for `x_prop` N: the inverse
+    /// of [`ActuatorLimits::action_to_inputs`]'s thrust half.
+    #[inline]
+    pub fn thrust_to_action(&self, x_prop: f32) -> f32 {
+        let mid = 0.5 * (self.thrust[0] + self.thrust[1]);
+        let half = 0.5 * (self.thrust[1] - self.thrust[0]);
+        ((x_prop - mid) / half).clamp(-1.0, 1.0)
+    }
 }
 
 /// The plant as the integrator needs it: coefficients plus the inverse of the 3×3 mass matrix of
