@@ -147,14 +147,16 @@ impl EvalEnv {
             EvalEnv::Wgsl { env, .. } => env.step_count(),
         }
     }
-    fn step(&mut self, a: &[f32]) -> StepOutput {
+    /// One decision; the result is in [`EvalEnv::output`] and [`EvalEnv::rows`].
+    fn step(&mut self, a: &[f32]) {
         match self {
-            EvalEnv::Cpu(e) => e.step(a).clone(),
+            EvalEnv::Cpu(e) => {
+                e.step(a);
+            }
             EvalEnv::Wgsl { env, rows, out } => {
                 env.step_host(a);
                 *out = env.read_output();
                 *rows = env.read_rows();
-                out.clone()
             }
         }
     }
@@ -263,7 +265,8 @@ pub fn run(
                 }
             }
         }
-        let out = env.step(&a);
+        env.step(&a);
+        let out = env.output();
         for i in 0..n {
             if !live[i] {
                 continue;
@@ -288,21 +291,11 @@ pub fn run(
             let dy = row.veh[0][1] - before[i][1];
             r.path_m += ((dx * dx + dy * dy) as f64).sqrt();
             if row.t as f32 * h >= FORM_UP_S {
-                for v in 1..nveh {
-                    let l = row.veh[p.parent[v]];
-                    let (d, lam) =
-                        formation_geometry(l[0], l[1], l[2], row.veh[v][0], row.veh[v][1]);
-                    r.formation.0 += ((d - p.desired_dist[v]) as f64).powi(2);
-                    r.formation.1 +=
-                        (wrap_pi(lam - p.desired_angle[v]).to_degrees() as f64).powi(2);
+                for [d, a] in formation_errors(&p, row) {
+                    r.formation.0 += (d as f64).powi(2);
+                    r.formation.1 += (a as f64).powi(2);
                     r.formation.2 += 1;
                 }
-            }
-        }
-        // Rows whose episode ended restart; the baseline's integrators must too (unused after).
-        for i in 0..n {
-            if out.terminated[i] || out.truncated[i] {
-                baseline.reset_row(i, nveh);
             }
         }
         if live.iter().all(|l| !l) {
@@ -365,18 +358,22 @@ fn record_sample(tr: &mut Trace, p: &EnvParams, env: &EvalEnv, i: usize, a: &[f3
             })
             .collect(),
     );
-    tr.formation_error.push(
-        (1..nveh)
-            .map(|v| {
-                let l = row.veh[p.parent[v]];
-                let (d, lam) = formation_geometry(l[0], l[1], l[2], row.veh[v][0], row.veh[v][1]);
-                [
-                    d - p.desired_dist[v],
-                    wrap_pi(lam - p.desired_angle[v]).to_degrees(),
-                ]
-            })
-            .collect(),
-    );
+    tr.formation_error.push(formation_errors(p, row).collect());
+}
+
+/// `[d − d_desired m, wrapped λ − λ_desired deg]` of every follower (index v − 1), true poses.
+fn formation_errors<'a>(
+    p: &'a EnvParams,
+    row: &'a RowState,
+) -> impl Iterator<Item = [f32; 2]> + 'a {
+    (1..p.nveh).map(move |v| {
+        let l = row.veh[p.parent[v]];
+        let (d, lam) = formation_geometry(l[0], l[1], l[2], row.veh[v][0], row.veh[v][1]);
+        [
+            d - p.desired_dist[v],
+            wrap_pi(lam - p.desired_angle[v]).to_degrees(),
+        ]
+    })
 }
 
 /// The published metrics of a set of episodes (field names are the `--json` keys).
