@@ -21,6 +21,9 @@ pub struct Replay {
     /// can take the tensor out and hand it to `slice_assign` uniquely owned — burn then writes in
     /// place instead of copying the whole buffer (measured: 120 ms a step at 1e6 rows otherwise).
     fields: [Option<Tensor<2>>; 6],
+    /// Whether any pushed batch carried demonstration flags; until then the flag column stays
+    /// zero without being written, and samples carry no flags.
+    demos: bool,
     capacity: usize,
     len: usize,
     pos: usize,
@@ -33,6 +36,7 @@ impl Replay {
         let z = |d: usize| Some(Tensor::<2>::zeros([capacity, d], device));
         Replay {
             fields: [z(obs_dim), z(act_dim), z(1), z(obs_dim), z(1), z(1)],
+            demos: false,
             capacity,
             len: 0,
             pos: 0,
@@ -69,22 +73,24 @@ impl Replay {
 
     fn write(&mut self, at: usize, rows: std::ops::Range<usize>, b: &Batch) {
         let k = rows.len();
+        self.demos |= b.demo.is_some();
         let no_demo;
         let demo = match &b.demo {
-            Some(d) => d,
-            None => {
+            Some(d) => Some(d),
+            None if self.demos => {
                 no_demo = Tensor::<2>::zeros([b.obs.dims()[0], 1], &self.device);
-                &no_demo
+                Some(&no_demo)
             }
+            None => None,
         };
-        for (f, src) in [
+        let fields = [
             (OBS, &b.obs),
             (ACT, &b.act),
             (REWARD, &b.reward),
             (NEXT_OBS, &b.next_obs),
             (TERMINATED, &b.terminated),
-            (DEMO, demo),
-        ] {
+        ];
+        for (f, src) in fields.into_iter().chain(demo.map(|d| (DEMO, d))) {
             let d = src.dims()[1];
             let dst = self.fields[f].take().expect("replay field present");
             self.fields[f] =
@@ -111,7 +117,7 @@ impl Replay {
             reward: self.field(REWARD).select(0, idx.clone()),
             next_obs: self.field(NEXT_OBS).select(0, idx.clone()),
             terminated: self.field(TERMINATED).select(0, idx.clone()),
-            demo: Some(self.field(DEMO).select(0, idx)),
+            demo: self.demos.then(|| self.field(DEMO).select(0, idx)),
         }
     }
 }

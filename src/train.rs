@@ -349,6 +349,16 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         ));
     }
     let mut guide = (t.guide_envs > 0).then(|| crate::baseline::Baseline::new(n, nveh));
+    // The replay's demonstration flags of one step's rows (constant: the first `guide_envs`).
+    let demo_col = (t.guide_envs > 0).then(|| {
+        let g = t.guide_envs as usize;
+        tensor2(
+            (0..n).map(|i| (i < g) as u8 as f32).collect(),
+            n,
+            1,
+            &device,
+        )
+    });
     let obs_dims = [
         p.obs_dim[0],
         p.obs_dim.get(1).copied().unwrap_or(1),
@@ -493,13 +503,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         // step the batch (auto-reset inside; next_obs = final_obs)
         let s = env.step(actions.clone(), &device)?;
         // store one batch of transitions per agent (demonstration rows flagged)
-        let g = t.guide_envs as usize;
-        let demo_col = tensor2(
-            (0..n).map(|i| (i < g) as u8 as f32).collect(),
-            n,
-            1,
-            &device,
-        );
         for (r, replay) in replays.iter_mut().enumerate() {
             let vs: Vec<usize> = (0..nveh).filter(|v| role_of(cfg, *v) == r).collect();
             if vs.is_empty() {
@@ -517,7 +520,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
                 reward: cat(&|v| s.reward.clone().slice([0..n, v..v + 1])),
                 next_obs: cat(&|v| cols(&s.final_obs, v)),
                 terminated: cat(&|_| s.terminated.clone()),
-                demo: (t.guide_envs > 0).then(|| cat(&|_| demo_col.clone())),
+                demo: demo_col.as_ref().map(|d| cat(&|_| d.clone())),
             });
         }
         // train every agent
