@@ -4,12 +4,13 @@
 //! - **Leader**: line-of-sight guidance to the target, bent by an artificial potential field around
 //!   the obstacles its sonar sees (a repulsive push away from each obstacle plus a tangential push
 //!   around it on the side of the target, so a head-on obstacle has no saddle point); PD heading
-//!   control on the rudder (gains scheduled down by (1.5/u)² above 1.5 m/s) and PI speed control on the thrust around
-//!   the drag trim.
+//!   control on the rudder (gains scheduled down by (1.5/u)² above 1.5 m/s) and PI speed control
+//!   on the thrust around the drag trim.
 //! - **Followers**: geometric slot tracking — steer to a point a fixed look-ahead ahead of the slot
 //!   (parent pose + desired distance and angle, from the delayed message), speed = parent speed +
 //!   gain × along-track error; the same potential field when the follower senses obstacles
-//!   (approach 1), and a short-range repulsion from the other vehicles.
+//!   (approach 1). Every vehicle also treats the others as small obstacles and keeps off the
+//!   arena's walls (the leader ignores the wall points near its target).
 //!
 //! Information: what the learned controllers get — own measured pose (navigation error included),
 //! the parent's delayed message, and sonar (true relative positions of obstacles within range).
