@@ -3,7 +3,9 @@
 Same shapes as `trainer bench --learner`: observation 9, action 2, 400/300 ReLU networks, twin
 critics, tanh actor, target smoothing (0.2, clip 0.5), gamma 0.99, tau 0.005, Adam (actor 1e-3,
 critic 1e-4), policy delay 2 (here: every call updates the critics; every second call also the
-actor and the targets, as shoal does). Prints ms per update at batch 256 and 4096.
+actor and the targets, as shoal does). Prints ms per update at batch 256 and 4096, for one agent
+and for three agents at once (the three roles as a JAX user would batch them: the update
+`vmap`-ed over stacked parameters, one jit call for all three; wall time per agent update).
 Run through benches/jax_td3_peer.sh, which installs JAX into a throwaway virtual environment.
 """
 import time
@@ -71,24 +73,36 @@ def main():
                        critic_t=soft(state["critic_t"], critic))
         return new, cl
 
-    critic_only = jax.jit(lambda s, b, k: step(s, b, k, False))
-    with_actor = jax.jit(lambda s, b, k: step(s, b, k, True))
+    def stack3(tree):
+        return jax.tree_util.tree_map(lambda x: jnp.stack([x, x, x]), tree)
+
+    variants = {
+        1: (jax.jit(lambda s, b, k: step(s, b, k, False)),
+            jax.jit(lambda s, b, k: step(s, b, k, True)), state),
+        3: (jax.jit(jax.vmap(lambda s, b, k: step(s, b, k, False))),
+            jax.jit(jax.vmap(lambda s, b, k: step(s, b, k, True))), stack3(state)),
+    }
     for batch_size in (256, 4096):
-        k = jax.random.PRNGKey(1)
-        b = (jax.random.uniform(k, (batch_size, OBS)), jax.random.uniform(k, (batch_size, ACT)),
-             jax.random.uniform(k, (batch_size, 1)), jax.random.uniform(k, (batch_size, OBS)),
-             jnp.zeros((batch_size, 1)))
-        s = state
-        for i in range(6):  # compile both variants
-            s, cl = (with_actor if i % 2 else critic_only)(s, b, jax.random.fold_in(k, i))
-        cl.block_until_ready()
-        n = 200 if batch_size == 256 else 20
-        t0 = time.perf_counter()
-        for i in range(n):
-            s, cl = (with_actor if i % 2 else critic_only)(s, b, jax.random.fold_in(k, i))
-            float(cl)  # read the loss back each update, as shoal does
-        dt = (time.perf_counter() - t0) / n
-        print(f"| {batch_size} | JAX {jax.__version__} CPU (jit) | {1.0 / dt:.1f} | {1000.0 * dt:.2f} |")
+        for agents, (critic_only, with_actor, s) in variants.items():
+            k = jax.random.PRNGKey(1)
+            b = (jax.random.uniform(k, (batch_size, OBS)), jax.random.uniform(k, (batch_size, ACT)),
+                 jax.random.uniform(k, (batch_size, 1)), jax.random.uniform(k, (batch_size, OBS)),
+                 jnp.zeros((batch_size, 1)))
+            keys = lambda i: jax.random.fold_in(k, i)
+            if agents == 3:
+                b = stack3(b)
+                keys = lambda i: jnp.stack([jax.random.fold_in(k, 3 * i + j) for j in range(3)])
+            for i in range(6):  # compile both variants
+                s, cl = (with_actor if i % 2 else critic_only)(s, b, keys(i))
+            cl.block_until_ready()
+            n = 200 if batch_size == 256 else 20
+            t0 = time.perf_counter()
+            for i in range(n):
+                s, cl = (with_actor if i % 2 else critic_only)(s, b, keys(i))
+                jax.device_get(cl)  # read the losses back each update, as shoal does
+            dt = (time.perf_counter() - t0) / (n * agents)
+            print(f"| {batch_size} | JAX {jax.__version__} CPU (jit) | {agents} | "
+                  f"{1.0 / dt:.1f} | {1000.0 * dt:.2f} |")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ set -euo pipefail
 venv="$(mktemp -d)/venv"
 python3 -m venv "$venv"
 "$venv/bin/pip" install -q "jax[cpu]" optax
-echo "| batch | device | updates/s (one agent) | ms per update |"
-echo "|---:|---|---:|---:|"
+echo "| batch | device | agents at once | updates/s (all agents) | wall ms per update |"
+echo "|---:|---|---:|---:|---:|"
 "$venv/bin/python" "$(dirname "$0")/jax_td3_peer.py"
 rm -rf "$(dirname "$venv")"

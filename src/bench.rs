@@ -143,14 +143,18 @@ pub fn markdown(rows: &[BenchRow]) -> String {
     s
 }
 
-/// Learner throughput: TD3 updates per second of one agent (400/300 networks of the config,
-/// observation 9, action 2 — a follower of approach 1) at `batch`, on `device`. Every update reads
-/// its losses back, so each one is synchronised.
+/// Learner throughput: TD3 updates per second per agent (400/300 networks of the config,
+/// observation 9, action 2 — a follower of approach 1) at `batch`, on `device`, with `agents`
+/// learners updating at once, one thread each, as `trainer train` runs the three roles on the CPU
+/// path (`agents = 1`: one learner alone). Every update reads its losses back, so each one is
+/// synchronised. The row's rate is the updates of all agents per second (its inverse, the wall
+/// time per update, is what three learners cost per update when they share the cores).
 pub fn learner(
     cfg: &Config,
     device: &burn::tensor::Device,
     device_name: &str,
     batch: usize,
+    agents: usize,
     min_secs: f64,
 ) -> BenchRow {
     use crate::td3::{Batch, Td3, Td3Config};
@@ -158,7 +162,6 @@ pub fn learner(
         batch_size: batch,
         ..cfg.train.td3.clone()
     };
-    let mut agent = Td3::new(9, 2, td3, device);
     let rnd = |cols: usize| {
         Tensor::<2>::random(
             [batch, cols],
@@ -174,16 +177,37 @@ pub fn learner(
         terminated: rnd(1).greater_elem(0.9).float(),
         demo: None,
     };
-    agent.update(&b);
-    let start = Instant::now();
-    let mut updates = 0u32;
-    while start.elapsed().as_secs_f64() < min_secs || updates < 5 {
-        agent.update(&b);
-        updates += 1;
+    let mut learners: Vec<Td3> = (0..agents)
+        .map(|_| Td3::new(9, 2, td3.clone(), device))
+        .collect();
+    for l in &mut learners {
+        l.update(&b);
     }
+    let start = Instant::now();
+    let counts: Vec<u32> = std::thread::scope(|sc| {
+        let handles: Vec<_> = learners
+            .iter_mut()
+            .map(|agent| {
+                let b = &b;
+                sc.spawn(move || {
+                    let mut updates = 0u32;
+                    while start.elapsed().as_secs_f64() < min_secs || updates < 5 {
+                        agent.update(b);
+                        updates += 1;
+                    }
+                    updates
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("learner thread"))
+            .collect()
+    });
     let secs = start.elapsed().as_secs_f64();
+    let updates: u32 = counts.iter().sum();
     BenchRow {
-        backend: "td3-update".into(),
+        backend: format!("td3-update x{agents}"),
         device: device_name.into(),
         envs: batch,
         steps: updates,
@@ -195,13 +219,14 @@ pub fn learner(
 /// A Markdown table of learner rows (`envs` holds the batch size, the rate is updates/s).
 pub fn learner_markdown(rows: &[BenchRow]) -> String {
     let mut s = String::from(
-        "| batch | device | updates/s (one agent) | ms per update |\n|---:|---|---:|---:|\n",
+        "| batch | device | agents at once | updates/s (all agents) | wall ms per update |\n|---:|---|---:|---:|---:|\n",
     );
     for r in rows {
         s += &format!(
-            "| {} | {} | {:.1} | {:.1} |\n",
+            "| {} | {} | {} | {:.1} | {:.1} |\n",
             r.envs,
             r.device,
+            r.backend.trim_start_matches("td3-update x"),
             r.formation_steps_per_s,
             1000.0 / r.formation_steps_per_s
         );

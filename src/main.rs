@@ -423,15 +423,22 @@ fn bench(
     if learner {
         let flex = burn::tensor::Device::flex();
         for batch in [256, 4096] {
-            learners.push(shoal::bench::learner(
-                &cfg,
-                &flex,
-                "burn flex (CPU)",
-                batch,
-                secs,
-            ));
+            // One learner alone, then the three roles at once (one thread each), as training runs
+            // them on the CPU path; a wgpu device queues the agents in turn, so it gets one row.
+            for agents in [1, 3] {
+                learners.push(shoal::bench::learner(
+                    &cfg,
+                    &flex,
+                    "burn flex (CPU)",
+                    batch,
+                    agents,
+                    secs,
+                ));
+            }
             if let Some(Opened::Wgpu(d)) = &wgpu {
-                learners.push(shoal::bench::learner(&cfg, &d.device, &d.name, batch, secs));
+                learners.push(shoal::bench::learner(
+                    &cfg, &d.device, &d.name, batch, 1, secs,
+                ));
             }
         }
     }

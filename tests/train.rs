@@ -1,5 +1,5 @@
 //! `trainer train` end to end on the CPU path: a short training on a small formation task
-//! improves the leader's return over the untrained policy by a stated margin; the run directory
+//! improves the leader's and both followers' returns over the untrained policy by stated margins; the run directory
 //! holds what the docs promise; a resumed run continues its step counter; Ctrl-C writes a
 //! checkpoint and exits cleanly; resuming from nothing is an input error.
 
@@ -22,7 +22,11 @@ fn temp_dir(tag: &str) -> PathBuf {
 
 /// A small task that a few thousand updates can improve: no obstacles, 30 s episodes, followers
 /// starting near their slots, the extended observation (followers see their own yaw rate, which
-/// the unstable yaw mode needs), small networks with a faster critic.
+/// the unstable yaw mode needs), small networks with a faster critic. Desired speed 2 m/s leaves
+/// a follower that gets ahead of its slot room to fall back (at 1.5 m/s it can only slow to
+/// 1.36 m/s); a quarter of the environments are flown by the classical baseline and the actor
+/// loss has the TD3+BC term on their rows (`train.guide_envs`, `train.td3.bc_weight`): plain TD3
+/// followers need far more than a test's budget (docs/RESULTS.md).
 fn small_task() -> Config {
     let mut cfg = Config::default();
     cfg.envs = 32;
@@ -31,6 +35,9 @@ fn small_task() -> Config {
     cfg.obstacles.on_path = 0;
     cfg.env.max_steps = 60;
     cfg.env.randomize_start = true;
+    cfg.env.desired_speed = 2.0;
+    cfg.train.guide_envs = 8;
+    cfg.train.td3.bc_weight = 2.5;
     cfg.train.steps = 1500;
     cfg.train.learning_starts = 3000;
     cfg.train.updates_per_step = 2;
@@ -57,7 +64,7 @@ fn opts(root: &Path) -> RunOptions {
 }
 
 #[test]
-fn short_training_improves_the_leaders_return() {
+fn short_training_improves_the_leaders_and_followers_returns() {
     let cfg = small_task();
     let device = Device::flex();
     device.seed(cfg.seed);
@@ -66,7 +73,8 @@ fn short_training_improves_the_leaders_return() {
         .iter()
         .map(|d| Td3::new(*d, 2, cfg.train.td3.clone(), &device))
         .collect();
-    // The same evaluation episodes as the run's final evaluation.
+    // The same evaluation episodes as the run's final evaluation (deterministic policies, no
+    // baseline: every vehicle is flown by its learned actor).
     let before = evaluate(
         &cfg,
         &fresh,
@@ -77,18 +85,18 @@ fn short_training_improves_the_leaders_return() {
     .unwrap();
     let root = temp_dir("learn");
     let after = run(&cfg, &opts(&root)).unwrap().eval;
-    // Returns are negative (penalties); "improves by 25 %" = the penalty shrinks by a quarter
-    // (measured: −77 → −25). The followers do not yet learn to hold formation in budgets like this
-    // one (issue 4 stays open; see docs/RESULTS.md), so their returns are only reported.
-    let (b, a) = (before.mean_return[0], after.mean_return[0]);
-    assert!(
-        a > b + 0.25 * b.abs(),
-        "leader: return {b:.1} untrained → {a:.1} trained (needs +25 %)"
-    );
-    eprintln!(
-        "followers (reported, not asserted): left {:.1} → {:.1}, right {:.1} → {:.1}",
-        before.mean_return[1], after.mean_return[1], before.mean_return[2], after.mean_return[2]
-    );
+    // Returns are negative (penalties); "improves by 25 %" = the penalty shrinks by a quarter.
+    // Measured on seeds 0–2: leader −106 → −29…−34, left −81…−87 → −56…−61, right −80…−90 →
+    // −55…−59 (followers +28…+38 %).
+    for (role, margin) in [(0, 0.25), (1, 0.2), (2, 0.2)] {
+        let (b, a) = (before.mean_return[role], after.mean_return[role]);
+        assert!(
+            a > b + margin * b.abs(),
+            "{}: return {b:.1} untrained → {a:.1} trained (needs +{:.0} %)",
+            shoal::train::ROLES[role],
+            margin * 100.0
+        );
+    }
     let _ = std::fs::remove_dir_all(&root);
 }
 
@@ -96,6 +104,7 @@ fn short_training_improves_the_leaders_return() {
 fn run_directory_holds_config_metrics_events_and_checkpoints_and_resume_continues() {
     let mut cfg = small_task();
     cfg.envs = 8;
+    cfg.train.guide_envs = 2;
     cfg.train.steps = 120;
     cfg.train.learning_starts = 400;
     cfg.train.log_every = 40;
@@ -248,6 +257,9 @@ fn training_on_the_software_adapter_keeps_env_replay_and_learners_on_the_device(
     };
     let mut cfg = small_task();
     cfg.envs = 8;
+    // Demonstrations come from the CPU baseline: the device path has none.
+    cfg.train.guide_envs = 0;
+    cfg.train.td3.bc_weight = 0.0;
     cfg.train.steps = 30;
     cfg.train.learning_starts = 80;
     cfg.train.updates_per_step = 1;
@@ -292,6 +304,7 @@ fn same_seed_trains_the_same_policies_although_agents_update_in_parallel() {
     // (seed, agent, update), so thread scheduling cannot change the result.
     let mut cfg = small_task();
     cfg.envs = 8;
+    cfg.train.guide_envs = 2;
     cfg.train.steps = 150;
     cfg.train.learning_starts = 400;
     cfg.train.log_every = 50;
