@@ -12,7 +12,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use burn::tensor::{Device, Distribution, Tensor, TensorData};
+use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::config::{Config, Side};
 use crate::device::{DeviceChoice, Opened, open};
@@ -326,6 +326,21 @@ struct Interval {
     steps: u64,
 }
 
+/// The three roles' untrained learners of a run with `cfg.seed` (leader, left, right; `obs_dims`
+/// per role). Network initialisation draws from the device's generator, which is global to the
+/// process: seeding it and drawing happen under one lock, so runs in parallel threads (the tests)
+/// cannot interleave their draws.
+pub fn new_learners(cfg: &Config, obs_dims: &[usize; 3], device: &Device) -> Vec<Td3> {
+    static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
+    device.seed(cfg.seed);
+    obs_dims
+        .iter()
+        .enumerate()
+        .map(|(r, d)| Td3::new(*d, 2, cfg.train.td3.clone(), device).seeded(cfg.seed, r as u32))
+        .collect()
+}
+
 /// Trains per `cfg` and `opts`; returns the summary after the final evaluation.
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> {
     // ── setup: device, environment, agents, replay, noise, run directory ──
@@ -334,7 +349,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         Opened::Wgpu(d) => (d.device.clone(), opened.describe()),
         Opened::Cpu => (Device::flex(), "CPU reference + burn flex".to_string()),
     };
-    device.seed(cfg.seed);
     let n = cfg.envs as usize;
     let t = &cfg.train;
     let mut env = match &opened {
@@ -364,11 +378,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         p.obs_dim.get(1).copied().unwrap_or(1),
         p.obs_dim.get(1).copied().unwrap_or(1),
     ];
-    let mut agents: Vec<Td3> = obs_dims
-        .iter()
-        .enumerate()
-        .map(|(r, d)| Td3::new(*d, 2, t.td3.clone(), &device).seeded(cfg.seed, r as u32))
-        .collect();
+    let mut agents = new_learners(cfg, &obs_dims, &device);
     let cap = t.replay_size as usize;
     let mut replays: Vec<Replay> = obs_dims
         .iter()
@@ -481,7 +491,11 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         // (`learning_starts` of them) before updating again, instead of overfitting a few rows.
         let refilling = start_step > 0 && (step - start_step - 1) * n as u64 <= t.learning_starts;
         let mut actions = if warmup {
-            Tensor::<2>::random([n, nveh * 2], Distribution::Uniform(-1.0, 1.0), &device)
+            // From the counter generator, not the device's: the run stays reproducible even when
+            // something else in the process draws from the device generator meanwhile.
+            let mut a = vec![0.0f32; n * nveh * 2];
+            crate::env::random_actions(cfg.seed, step as u32, n, nveh, &mut a);
+            tensor2(a, n, nveh * 2, &device)
         } else {
             let policy = act_all(&agents, cfg, &p, &obs);
             noise.apply(step as u32, policy, &prev, &device)

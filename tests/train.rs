@@ -10,8 +10,7 @@ use burn::tensor::Device;
 use shoal::config::Config;
 use shoal::device::DeviceChoice;
 use shoal::eval::evaluate;
-use shoal::td3::Td3;
-use shoal::train::{RunOptions, run};
+use shoal::train::{RunOptions, new_learners, run};
 
 fn temp_dir(tag: &str) -> PathBuf {
     let p = std::env::temp_dir().join(format!("shoal-train-{tag}-{}", std::process::id()));
@@ -67,12 +66,8 @@ fn opts(root: &Path) -> RunOptions {
 fn short_training_improves_the_leaders_and_followers_returns() {
     let cfg = small_task();
     let device = Device::flex();
-    device.seed(cfg.seed);
     let p = shoal::env::EnvParams::new(&cfg).unwrap();
-    let fresh: Vec<Td3> = [p.obs_dim[0], p.obs_dim[1], p.obs_dim[1]]
-        .iter()
-        .map(|d| Td3::new(*d, 2, cfg.train.td3.clone(), &device))
-        .collect();
+    let fresh = new_learners(&cfg, &[p.obs_dim[0], p.obs_dim[1], p.obs_dim[1]], &device);
     // The same evaluation episodes as the run's final evaluation (deterministic policies, no
     // baseline: every vehicle is flown by its learned actor).
     let before = evaluate(
@@ -86,8 +81,8 @@ fn short_training_improves_the_leaders_and_followers_returns() {
     let root = temp_dir("learn");
     let after = run(&cfg, &opts(&root)).unwrap().eval;
     // Returns are negative (penalties); "improves by 25 %" = the penalty shrinks by a quarter.
-    // Measured on seeds 0–2: leader −106 → −29…−34, left −81…−87 → −56…−61, right −80…−90 →
-    // −55…−59 (followers +28…+38 %).
+    // Measured on seeds 0–2: leader −106 → −31…−34, left −81…−87 → −56…−60, right −80…−90 →
+    // −55…−59 (followers +29…+39 %).
     for (role, margin) in [(0, 0.25), (1, 0.2), (2, 0.2)] {
         let (b, a) = (before.mean_return[role], after.mean_return[role]);
         assert!(
