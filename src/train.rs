@@ -498,6 +498,18 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
             tensor2(a, n, nveh * 2, &device)
         } else {
             let policy = act_all(&agents, cfg, &p, &obs);
+            // A diverged actor puts NaN into the physics; say which network it was, not only
+            // which environment's state went non-finite a step later.
+            if !policy.clone().is_finite().all().into_scalar::<bool>() {
+                let host = crate::wgsl_env::host(&policy.reshape([-1]));
+                let k = host.iter().position(|x| !x.is_finite()).unwrap_or(0);
+                let (i, v) = (k / (nveh * 2), (k % (nveh * 2)) / 2);
+                return Err(InputError::new(format!(
+                    "non-finite action of the {} agent (vehicle {v}, environment {i}) at step {step}: its network diverged; training stopped (the last checkpoint in {} is kept)",
+                    ROLES[role_of(cfg, v)],
+                    run_dir.display()
+                )));
+            }
             noise.apply(step as u32, policy, &prev, &device)
         };
         // Demonstrations: the first `guide_envs` rows fly the classical baseline.

@@ -340,3 +340,36 @@ fn same_seed_trains_the_same_policies_although_agents_update_in_parallel() {
     );
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn a_diverged_actor_stops_training_naming_its_agent_and_keeps_the_checkpoint() {
+    let mut cfg = small_task();
+    cfg.envs = 8;
+    cfg.train.guide_envs = 0;
+    cfg.train.steps = 30;
+    cfg.train.learning_starts = 80;
+    cfg.train.log_every = 10;
+    cfg.train.checkpoint_every = 30;
+    cfg.train.eval_episodes = 4;
+    let root = temp_dir("diverged");
+    let first = run(&cfg, &opts(&root)).unwrap();
+    // Overwrite the leader actor's last parameter bytes (its output bias) with NaN bit patterns.
+    let ckpt = first.run_dir.join("checkpoints/step_30");
+    let actor = ckpt.join("leader/actor.bpk");
+    let mut bytes = std::fs::read(&actor).unwrap();
+    let len = bytes.len();
+    bytes[len - 8..].fill(0xff);
+    std::fs::write(&actor, bytes).unwrap();
+    cfg.train.steps = 60;
+    let resumed = RunOptions {
+        resume: Some(first.run_dir.clone()),
+        ..opts(&root)
+    };
+    let err = run(&cfg, &resumed).unwrap_err().to_string();
+    assert!(
+        err.contains("non-finite action of the leader agent") && err.contains("at step 31"),
+        "{err}"
+    );
+    assert!(ckpt.join("leader/critic.bpk").exists(), "checkpoint kept");
+    let _ = std::fs::remove_dir_all(&root);
+}
