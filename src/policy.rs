@@ -159,6 +159,13 @@ pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
             }
             net
         };
+        if !net.is_finite() {
+            return Err(InputError::new(format!(
+                "{}: non-finite parameters (the {} actor diverged in training; pick an earlier checkpoint)",
+                file.display(),
+                ROLES[r]
+            )));
+        }
         actors.push(net);
     }
     Ok(Policy {

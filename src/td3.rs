@@ -80,6 +80,13 @@ impl Mlp {
         }
     }
 
+    /// Whether every parameter is finite.
+    pub fn is_finite(&self) -> bool {
+        let mut f = Finite(true);
+        self.visit(&mut f);
+        f.0
+    }
+
     /// Forward pass without an output activation.
     pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
         self.l3
@@ -342,8 +349,7 @@ struct Finite(bool);
 impl ModuleVisitor for Finite {
     fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
         if self.0 {
-            let t = p.val().inner();
-            self.0 = t.is_finite().all().into_scalar::<bool>();
+            self.0 = p.val().is_finite().all().into_scalar::<bool>();
         }
     }
 }

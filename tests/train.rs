@@ -342,7 +342,7 @@ fn same_seed_trains_the_same_policies_although_agents_update_in_parallel() {
 }
 
 #[test]
-fn a_diverged_actor_stops_training_naming_its_agent_and_keeps_the_checkpoint() {
+fn a_diverged_actor_stops_training_and_evaluation_naming_it_and_keeps_the_checkpoint() {
     let mut cfg = small_task();
     cfg.envs = 8;
     cfg.train.guide_envs = 0;
@@ -371,5 +371,22 @@ fn a_diverged_actor_stops_training_naming_its_agent_and_keeps_the_checkpoint() {
         "{err}"
     );
     assert!(ckpt.join("leader/critic.bpk").exists(), "checkpoint kept");
+    // Evaluating that checkpoint is an input error naming the file, not a table of NaN.
+    let o = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args([
+            "eval",
+            "--policy",
+            ckpt.to_str().unwrap(),
+            "--episodes",
+            "2",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("leader/actor.bpk: non-finite parameters (the leader actor diverged"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&root);
 }
