@@ -31,6 +31,18 @@ pub struct Replay {
 }
 
 impl Replay {
+    /// Whether every stored value is finite (a diagnosis after a non-finite loss: non-finite
+    /// transitions point at the environment, finite ones at the learner).
+    pub fn is_finite(&self) -> bool {
+        self.fields.iter().flatten().all(|t| {
+            t.clone()
+                .slice([0..self.len.max(1).min(self.capacity)])
+                .is_finite()
+                .all()
+                .into_scalar::<bool>()
+        })
+    }
+
     /// An empty ring of `capacity` rows.
     pub fn new(capacity: usize, obs_dim: usize, act_dim: usize, device: &Device) -> Self {
         let z = |d: usize| Some(Tensor::<2>::zeros([capacity, d], device));

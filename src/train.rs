@@ -590,8 +590,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
                     let Some(st) = st else { continue };
                     if !st.critic_loss.is_finite() || st.actor_loss.is_some_and(|a| !a.is_finite())
                     {
+                        let why = if replays[r].is_finite() {
+                            "its replay holds only finite transitions, so its networks diverged"
+                        } else {
+                            "its replay holds non-finite transitions, so the environment produced them"
+                        };
                         return Err(InputError::new(format!(
-                            "non-finite loss of the {} agent at step {step}: training stopped (the last checkpoint in {} is kept)",
+                            "non-finite loss of the {} agent at step {step} ({why}): training stopped (the last checkpoint in {} is kept)",
                             ROLES[r],
                             run_dir.display()
                         )));

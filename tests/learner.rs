@@ -91,6 +91,35 @@ fn replay_wraps_around_and_samples_stored_rows() {
     assert_eq!(a, got, "fields of one row stay together");
 }
 
+#[test]
+fn replay_tells_whether_it_holds_a_non_finite_transition() {
+    let device = Device::flex();
+    let mut r = Replay::new(8, 2, 1, &device);
+    let batch = |reward: f32| {
+        let col = |v: f32, c: usize| {
+            Tensor::<2>::from_data(TensorData::new(vec![v; 2 * c], [2, c]), &device)
+        };
+        Batch {
+            obs: col(0.5, 2),
+            act: col(0.1, 1),
+            reward: col(reward, 1),
+            next_obs: col(0.5, 2),
+            terminated: col(0.0, 1),
+            demo: None,
+        }
+    };
+    assert!(r.is_finite(), "an empty ring");
+    r.push(&batch(-1.0));
+    assert!(r.is_finite());
+    r.push(&batch(f32::NAN));
+    assert!(!r.is_finite(), "a NaN reward");
+    // The ring wraps: after eight finite rows the NaN ones are overwritten.
+    for _ in 0..4 {
+        r.push(&batch(-1.0));
+    }
+    assert!(r.is_finite(), "the NaN rows were overwritten");
+}
+
 /// With `bc_weight` the actor imitates demonstration rows where the critic gives no direction: a
 /// constant reward (−1, so the Q normalisation is well defined), demonstrations acting `a = −s`, so the behaviour-cloning term alone decides.
 /// Without demonstration flags the same updates leave the actor where it was.
