@@ -131,6 +131,27 @@ impl TrainEnv {
                 let a = actions.into_data().as_slice::<f32>().expect("f32").to_vec();
                 let n = e.len();
                 let o = e.step(&a);
+                // A NaN or infinity in what the learners will store: name where it came from.
+                let fields: [(&str, &[f32], usize); 3] = [
+                    ("observation", &o.final_obs, p.obs_row),
+                    ("observation", &o.obs, p.obs_row),
+                    ("reward", &o.reward, nveh),
+                ];
+                for (what, xs, width) in fields {
+                    if let Some(k) = xs.iter().position(|x| !x.is_finite()) {
+                        let (i, col) = (k / width, k % width);
+                        let v = if what == "reward" {
+                            col
+                        } else {
+                            (0..nveh).rfind(|&v| p.obs_offset[v] <= col).unwrap_or(0)
+                        };
+                        let row = &xs[i * width..(i + 1) * width];
+                        return Err(InputError::new(format!(
+                            "non-finite {what} of vehicle {v} in environment {i} (column {col} of {row:?}); the reward terms of that row: {:?}",
+                            &o.terms[i * nveh * NUM_TERMS..(i + 1) * nveh * NUM_TERMS]
+                        )));
+                    }
+                }
                 let done: Vec<f32> = (0..n)
                     .flat_map(|i| {
                         [
