@@ -32,14 +32,14 @@ fn derivs(st: State6, x_prop: f32, delta_r: f32, vc: f32, beta_c: f32) -> State6
     let fv = -c.m * (ur * r - c.y_g * r * r)
         + c.y_vv * abs(vr) * vr
         + c.y_rr * abs(r) * r
-        + c.y_ur * ur * r
-        + c.y_uv * ur * vr
+        + c.y_ur * abs(ur) * r
+        + c.y_uv * abs(ur) * vr
         + c.y_uud * ur * ur * delta_r;
     let fr = -c.m * (c.x_g * ur * r + c.y_g * vr * r)
         + c.n_vv * abs(vr) * vr
         + c.n_rr * abs(r) * r
-        + c.n_ur * ur * r
-        + c.n_uv * ur * vr
+        + c.n_ur * abs(ur) * r
+        + c.n_uv * abs(ur) * vr
         + c.n_uud * ur * ur * delta_r;
     let mi = params.m_inv;
     var out: State6;

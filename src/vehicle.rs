@@ -219,14 +219,14 @@ pub fn derivs(
     let fv = -c.m * (ur * r - c.y_g * r * r)
         + c.y_vv * vr.abs() * vr
         + c.y_rr * r.abs() * r
-        + c.y_ur * ur * r
-        + c.y_uv * ur * vr
+        + c.y_ur * ur.abs() * r
+        + c.y_uv * ur.abs() * vr
         + c.y_uud * ur * ur * delta_r;
     let fr = -c.m * (c.x_g * ur * r + c.y_g * vr * r)
         + c.n_vv * vr.abs() * vr
         + c.n_rr * r.abs() * r
-        + c.n_ur * ur * r
-        + c.n_uv * ur * vr
+        + c.n_ur * ur.abs() * r
+        + c.n_uv * ur.abs() * vr
         + c.n_uud * ur * ur * delta_r;
     let mi = &p.m_inv;
     [

@@ -208,8 +208,7 @@ fn short_rudder_pulse_leaves_a_steady_turn() {
 #[test]
 fn vehicle_at_rest_in_the_water_drifts_with_the_current() {
     // Moving exactly with the water, the relative velocity is zero: no force, so the vehicle keeps
-    // the current's velocity. (From rest it would not get there: with u_r < 0 the lift term
-    // Y_uv·u_r·v_r is anti-damping — the model is valid for forward speed only, see MODEL.md.)
+    // the current's velocity.
     let p = plant_of(Preset::Paper);
     let (vc, beta) = (0.3f32, 70f32.to_radians());
     let s0 = [0.0, 0.0, 0.0, vc * beta.cos(), vc * beta.sin(), 0.0];
@@ -261,4 +260,21 @@ fn yaw_perturbation_grows_faster_than_one_decision_can_ignore() {
         growth > 10.0 && growth < 100.0,
         "yaw-rate growth over 4 s: ×{growth}"
     );
+}
+
+#[test]
+fn going_backwards_through_the_water_stays_bounded() {
+    // A vehicle pushed backwards and sideways (as a trained leader was, in approach 2 with
+    // current: u −0.22 m/s, v −3 m/s, full rudder, minimum thrust) must recover, not diverge. With
+    // `u_r` in the lift terms it did: u, v, r reached 1e28–1e32 within seconds. Using |u_r| there
+    // keeps forward flight unchanged and the lift dissipative going backwards (MODEL.md).
+    let p = plant_of(Preset::Paper);
+    let s0 = [0.0, 0.0, 1.56, -0.22, -2.99, 0.02];
+    let traj = run(&p, s0, 3.0, 20f32.to_radians(), (0.21, 2.14), 0.1, 120.0);
+    for s in &traj {
+        assert!(
+            s[3].abs() < 3.0 && s[4].abs() < 3.5 && s[5].abs() < 2.0,
+            "diverged: {s:?}"
+        );
+    }
 }
