@@ -35,11 +35,12 @@ impl Replay {
     /// transitions point at the environment, finite ones at the learner).
     pub fn is_finite(&self) -> bool {
         self.fields.iter().flatten().all(|t| {
-            t.clone()
-                .slice([0..self.len.max(1).min(self.capacity)])
-                .is_finite()
-                .all()
-                .into_scalar::<bool>()
+            self.len == 0
+                || t.clone()
+                    .slice([0..self.len])
+                    .is_finite()
+                    .all()
+                    .into_scalar::<bool>()
         })
     }
 

@@ -147,7 +147,7 @@ impl TrainEnv {
                         };
                         let row = &xs[i * width..(i + 1) * width];
                         return Err(InputError::new(format!(
-                            "non-finite {what} of vehicle {v} in environment {i} (column {col} of {row:?}); the reward terms of that row: {:?}",
+                            "non-finite {what} of vehicle {v} in environment {i} (column {col} of {row:?}; the row's reward terms {:?}): training stopped (the last checkpoint is kept)",
                             &o.terms[i * nveh * NUM_TERMS..(i + 1) * nveh * NUM_TERMS]
                         )));
                     }
@@ -519,18 +519,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
             tensor2(a, n, nveh * 2, &device)
         } else {
             let policy = act_all(&agents, cfg, &p, &obs);
-            // A diverged actor puts NaN into the physics; say which network it was, not only
-            // which environment's state went non-finite a step later.
-            if !policy.clone().is_finite().all().into_scalar::<bool>() {
-                let host = crate::wgsl_env::host(&policy.reshape([-1]));
-                let k = host.iter().position(|x| !x.is_finite()).unwrap_or(0);
-                let (i, v) = (k / (nveh * 2), (k % (nveh * 2)) / 2);
-                return Err(InputError::new(format!(
-                    "non-finite action of the {} agent (vehicle {v}, environment {i}) at step {step}: its network diverged; training stopped (the last checkpoint in {} is kept)",
-                    ROLES[role_of(cfg, v)],
-                    run_dir.display()
-                )));
-            }
             noise.apply(step as u32, policy, &prev, &device)
         };
         // Demonstrations: the first `guide_envs` rows fly the classical baseline.
@@ -548,7 +536,23 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
             actions = Tensor::cat(vec![demo, actions.slice([g..n, 0..nveh * 2])], 0);
         }
         // step the batch (auto-reset inside; next_obs = final_obs)
-        let s = env.step(actions.clone(), &device)?;
+        let s = match env.step(actions.clone(), &device) {
+            Ok(s) => s,
+            // A diverged actor puts NaN into the physics: when the step fails, say which network
+            // it was, not only which environment went non-finite (read back only on failure).
+            Err(e) => {
+                let host = crate::wgsl_env::host(&actions.reshape([-1]));
+                let Some(k) = host.iter().position(|x| !x.is_finite()) else {
+                    return Err(e);
+                };
+                let (i, v) = (k / (nveh * 2), (k % (nveh * 2)) / 2);
+                return Err(InputError::new(format!(
+                    "non-finite action of the {} agent (vehicle {v}, environment {i}) at step {step}: its network diverged; training stopped (the last checkpoint in {} is kept)",
+                    ROLES[role_of(cfg, v)],
+                    run_dir.display()
+                )));
+            }
+        };
         // store one batch of transitions per agent (demonstration rows flagged)
         for (r, replay) in replays.iter_mut().enumerate() {
             let vs: Vec<usize> = (0..nveh).filter(|v| role_of(cfg, *v) == r).collect();
