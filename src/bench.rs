@@ -146,7 +146,8 @@ pub fn markdown(rows: &[BenchRow]) -> String {
 /// Learner throughput: TD3 updates per second per agent (400/300 networks of the config,
 /// observation 9, action 2 — a follower of approach 1) at `batch`, on `device`, with `agents`
 /// learners updating at once, one thread each, as `trainer train` runs the three roles on the CPU
-/// path (`agents = 1`: one learner alone). Every update reads its losses back, so each one is
+/// path (`agents = 1`: one learner alone). `burn_engine` forces burn's autodiff learner on the CPU
+/// device too (the comparison for the hand-written CPU update, [`crate::td3_cpu`]). Every update reads its losses back, so each one is
 /// synchronised. The row's rate is the updates of all agents per second (its inverse, the wall
 /// time per update, is what three learners cost per update when they share the cores).
 pub fn learner(
@@ -155,6 +156,7 @@ pub fn learner(
     device_name: &str,
     batch: usize,
     agents: usize,
+    burn_engine: bool,
     min_secs: f64,
 ) -> BenchRow {
     use crate::td3::{Batch, Td3, Td3Config};
@@ -178,7 +180,13 @@ pub fn learner(
         demo: None,
     };
     let mut learners: Vec<Td3> = (0..agents)
-        .map(|_| Td3::new(9, 2, td3.clone(), device))
+        .map(|_| {
+            if burn_engine {
+                Td3::new_burn(9, 2, td3.clone(), device)
+            } else {
+                Td3::new(9, 2, td3.clone(), device)
+            }
+        })
         .collect();
     for l in &mut learners {
         l.update(&b);

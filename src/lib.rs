@@ -49,6 +49,7 @@ pub mod rollout;
 pub mod scenario;
 pub mod simulate;
 pub mod td3;
+pub mod td3_cpu;
 pub mod tensorboard;
 pub mod train;
 pub mod vehicle;

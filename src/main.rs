@@ -425,19 +425,23 @@ fn bench(
         for batch in [256, 4096] {
             // One learner alone, then the three roles at once (one thread each), as training runs
             // them on the CPU path; a wgpu device queues the agents in turn, so it gets one row.
-            for agents in [1, 3] {
-                learners.push(shoal::bench::learner(
-                    &cfg,
-                    &flex,
-                    "burn flex (CPU)",
-                    batch,
-                    agents,
-                    secs,
-                ));
+            for (name, burn_engine) in [("shoal CPU learner", false), ("burn flex autodiff", true)]
+            {
+                for agents in [1, 3] {
+                    learners.push(shoal::bench::learner(
+                        &cfg,
+                        &flex,
+                        name,
+                        batch,
+                        agents,
+                        burn_engine,
+                        secs,
+                    ));
+                }
             }
             if let Some(Opened::Wgpu(d)) = &wgpu {
                 learners.push(shoal::bench::learner(
-                    &cfg, &d.device, &d.name, batch, 1, secs,
+                    &cfg, &d.device, &d.name, batch, 1, true, secs,
                 ));
             }
         }

@@ -17,6 +17,7 @@ use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::rng::{Key, Stream, normal};
+use crate::td3_cpu;
 
 /// Hyper-parameters of one learner (Table 3 defaults).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -136,44 +137,153 @@ pub struct UpdateStats {
     pub q_mean: f32,
 }
 
-/// One TD3 learner.
-pub struct Td3 {
-    /// Hyper-parameters.
-    pub cfg: Td3Config,
+/// The burn networks and optimisers of the autodiff engine.
+struct BurnParts {
     actor: Mlp,
     critic: Twin,
     actor_target: Mlp,
     critic_target: Twin,
     actor_opt: ModuleOptimizer,
     critic_opt: ModuleOptimizer,
+}
+
+/// How a learner computes its update.
+enum Engine {
+    /// burn autodiff on the learner's device (any device; the GPU path).
+    Burn(Box<BurnParts>),
+    /// The hand-written CPU update ([`crate::td3_cpu`]); `templates` are burn modules of the
+    /// same shapes on the CPU device, for reading and writing checkpoint files.
+    Cpu {
+        learner: Box<td3_cpu::Learner>,
+        templates: Box<(Mlp, Twin)>,
+    },
+}
+
+/// One TD3 learner.
+pub struct Td3 {
+    /// Hyper-parameters.
+    pub cfg: Td3Config,
+    engine: Engine,
     /// Critic updates done.
     pub updates: u64,
     device: Device,
     seed: (u64, u32),
+    dims: (usize, usize),
+}
+
+/// The float parameters of `m` in visiting order, on the host.
+fn params_of<M: Module>(m: &M) -> Vec<Vec<f32>> {
+    struct Get(Vec<Vec<f32>>);
+    impl ModuleVisitor for Get {
+        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+            let v = p.val().into_data().convert::<f32>().try_into_vec::<f32>();
+            self.0.push(v.expect("f32 parameters"));
+        }
+    }
+    let mut g = Get(Vec::new());
+    m.visit(&mut g);
+    g.0
+}
+
+/// The buffers of several parameter lists, in order, as slices.
+fn slices<'a>(parts: &[&'a [Vec<f32>]]) -> Vec<&'a [f32]> {
+    parts
+        .iter()
+        .flat_map(|p| p.iter().map(|v| v.as_slice()))
+        .collect()
+}
+
+/// `m` with its float parameters replaced, in visiting order, by `params` (same shapes).
+fn with_params<M: Module>(m: M, params: &[&[f32]]) -> M {
+    struct Set<'a>(std::slice::Iter<'a, &'a [f32]>);
+    impl ModuleMapper for Set<'_> {
+        fn map_float<const D: usize>(&mut self, p: Param<Tensor<D>>) -> Param<Tensor<D>> {
+            let v = self.0.next().expect("one buffer per parameter");
+            p.map(|t| {
+                let (shape, device) = (t.shape(), t.device());
+                Tensor::from_data(TensorData::new(v.to_vec(), shape), &device)
+            })
+        }
+    }
+    m.map(&mut Set(params.iter()))
+}
+
+/// Moments of one network's Adam state, as modules of its shape (checkpoint files of the CPU
+/// engine).
+#[derive(Module, Debug)]
+struct Moments<M: Module> {
+    m: M,
+    v: M,
 }
 
 impl Td3 {
-    /// A learner for `obs_dim` → `act_dim` on `device` (the non-autodiff device; the learner trains
-    /// on its autodiff view).
+    /// A learner for `obs_dim` → `act_dim` on `device` (the non-autodiff device). On the CPU
+    /// device (`Device::flex()`) it runs the hand-written update of [`crate::td3_cpu`]; on any
+    /// other device it trains burn modules on the device's autodiff view. Both start from the same
+    /// draws of the device generator, so a seed gives the same initial networks either way.
     pub fn new(obs_dim: usize, act_dim: usize, cfg: Td3Config, device: &Device) -> Self {
+        if *device == Device::flex() {
+            Self::with_engine(obs_dim, act_dim, cfg, device, false)
+        } else {
+            Self::with_engine(obs_dim, act_dim, cfg, device, true)
+        }
+    }
+
+    /// A learner that trains burn modules with burn's autodiff on any device, the CPU included
+    /// (the oracle of the CPU update's equivalence test, and the baseline of its benchmark).
+    pub fn new_burn(obs_dim: usize, act_dim: usize, cfg: Td3Config, device: &Device) -> Self {
+        Self::with_engine(obs_dim, act_dim, cfg, device, true)
+    }
+
+    fn with_engine(
+        obs_dim: usize,
+        act_dim: usize,
+        cfg: Td3Config,
+        device: &Device,
+        burn: bool,
+    ) -> Self {
         let ad = device.clone().autodiff();
         let actor = Mlp::new(obs_dim, act_dim, cfg.hidden, &ad);
         let critic = Twin {
             q1: Mlp::new(obs_dim + act_dim, 1, cfg.hidden, &ad),
             q2: Mlp::new(obs_dim + act_dim, 1, cfg.hidden, &ad),
         };
+        let engine = if burn {
+            Engine::Burn(Box::new(BurnParts {
+                actor_target: actor.valid(),
+                critic_target: critic.valid(),
+                actor,
+                critic,
+                actor_opt: AdamConfig::new().init(),
+                critic_opt: AdamConfig::new().init(),
+            }))
+        } else {
+            let net = |m: &Mlp, i: usize, o: usize| {
+                td3_cpu::Net::from_params(params_of(m), i, o).expect("an Mlp has six parameters")
+            };
+            let learner = td3_cpu::Learner::new(
+                net(&actor, obs_dim, act_dim),
+                net(&critic.q1, obs_dim + act_dim, 1),
+                net(&critic.q2, obs_dim + act_dim, 1),
+            );
+            Engine::Cpu {
+                learner: Box::new(learner),
+                templates: Box::new((actor.valid(), critic.valid())),
+            }
+        };
         Td3 {
-            actor_target: actor.valid(),
-            critic_target: critic.valid(),
-            actor,
-            critic,
-            actor_opt: AdamConfig::new().init(),
-            critic_opt: AdamConfig::new().init(),
+            engine,
             updates: 0,
             cfg,
             device: device.clone(),
             seed: (0, 0),
+            dims: (obs_dim, act_dim),
         }
+    }
+
+    /// Whether this learner runs the hand-written CPU update.
+    pub fn is_cpu_engine(&self) -> bool {
+        matches!(self.engine, Engine::Cpu { .. })
     }
 
     /// Keys this learner's random draws: `(seed, agent)` set apart, the update counter advancing.
@@ -190,20 +300,318 @@ impl Td3 {
 
     /// Deterministic actions `μ(s) ∈ [-1, 1]` for a batch of observations (no autodiff).
     pub fn act(&self, obs: Tensor<2>) -> Tensor<2> {
-        self.actor.valid().forward(obs).tanh()
+        match &self.engine {
+            Engine::Burn(p) => p.actor.valid().forward(obs).tanh(),
+            Engine::Cpu { learner, .. } => {
+                let rows = obs.dims()[0];
+                let x = host(obs);
+                let a = learner.act(&x, rows);
+                Tensor::from_data(TensorData::new(a, [rows, self.dims.1]), &self.device)
+            }
+        }
+    }
+
+    /// The online actor's parameters in visiting order (`l1.weight`, `l1.bias`, …), on the host.
+    pub fn actor_params(&self) -> Vec<Vec<f32>> {
+        match &self.engine {
+            Engine::Burn(p) => params_of(&p.actor),
+            Engine::Cpu { learner, .. } => learner.actor().p.clone(),
+        }
+    }
+
+    /// The twin critics' parameters in visiting order (q1's six, then q2's), on the host.
+    pub fn critic_params(&self) -> Vec<Vec<f32>> {
+        match &self.engine {
+            Engine::Burn(p) => params_of(&p.critic),
+            Engine::Cpu { learner, .. } => {
+                let n = learner.nets();
+                n[1].p.iter().chain(&n[2].p).cloned().collect()
+            }
+        }
+    }
+
+    /// Sets the online and target networks to `other`'s online networks (same shapes; the
+    /// optimiser state is untouched): two engines started from one set of weights, whatever else
+    /// drew from the device generator meanwhile.
+    pub fn start_from(&mut self, other: &Td3) {
+        let (a, c) = (other.actor_params(), other.critic_params());
+        match &mut self.engine {
+            Engine::Burn(p) => {
+                let (a, c) = (slices(&[&a]), slices(&[&c]));
+                p.actor = with_params(p.actor.clone(), &a);
+                p.critic = with_params(p.critic.clone(), &c);
+                p.actor_target = with_params(p.actor_target.clone(), &a);
+                p.critic_target = with_params(p.critic_target.clone(), &c);
+            }
+            Engine::Cpu { learner, .. } => {
+                let (o, i) = self.dims;
+                let mut c = c;
+                let q2 = c.split_off(6);
+                let net = |p, i, o| td3_cpu::Net::from_params(p, i, o).expect("same shapes");
+                let (actor, q1, q2) = (net(a, o, i), net(c, o + i, 1), net(q2, o + i, 1));
+                learner.set_nets([actor.clone(), q1.clone(), q2.clone(), actor, q1, q2]);
+            }
+        }
     }
 
     /// One critic update, and every `policy_delay`-th time an actor update and a target update.
     pub fn update(&mut self, b: &Batch) -> UpdateStats {
-        let cfg = &self.cfg;
+        let key = self.key();
+        let stats = match &mut self.engine {
+            Engine::Burn(p) => p.update(&self.cfg, b, self.updates, key, &self.device),
+            Engine::Cpu { learner, .. } => {
+                let (obs, act, reward) = (
+                    host(b.obs.clone()),
+                    host(b.act.clone()),
+                    host(b.reward.clone()),
+                );
+                let (next_obs, terminated) = (host(b.next_obs.clone()), host(b.terminated.clone()));
+                let demo = b.demo.clone().map(host);
+                let hb = td3_cpu::HostBatch {
+                    obs: &obs,
+                    act: &act,
+                    reward: &reward,
+                    next_obs: &next_obs,
+                    terminated: &terminated,
+                    demo: demo.as_deref(),
+                };
+                let s = learner.update(&hb, &self.cfg, self.updates, key);
+                UpdateStats {
+                    critic_loss: s.critic_loss,
+                    actor_loss: s.actor_loss,
+                    q_mean: s.q_mean,
+                }
+            }
+        };
+        self.updates += 1;
+        stats
+    }
+
+    /// Writes networks, targets and optimiser states into `dir` (burnpack files). The networks'
+    /// files are the same for both engines; the optimiser state is burn's record
+    /// (`actor_opt.bpk`, `critic_opt.bpk`) for the burn engine and the Adam moments as modules
+    /// (`actor_adam.bpk`, `critic_adam.bpk`) for the CPU engine.
+    pub fn save(&self, dir: &std::path::Path) -> Result<(), String> {
+        std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+        let e = |e: burn::store::RecordError| e.to_string();
+        match &self.engine {
+            Engine::Burn(p) => {
+                p.actor
+                    .clone()
+                    .save_file(dir.join("actor.bpk"))
+                    .map_err(e)?;
+                p.critic
+                    .clone()
+                    .save_file(dir.join("critic.bpk"))
+                    .map_err(e)?;
+                p.actor_target
+                    .clone()
+                    .save_file(dir.join("actor_target.bpk"))
+                    .map_err(e)?;
+                p.critic_target
+                    .clone()
+                    .save_file(dir.join("critic_target.bpk"))
+                    .map_err(e)?;
+                p.actor_opt
+                    .to_record()
+                    .save(dir.join("actor_opt.bpk"))
+                    .map_err(e)?;
+                p.critic_opt
+                    .to_record()
+                    .save(dir.join("critic_opt.bpk"))
+                    .map_err(e)?;
+            }
+            Engine::Cpu { learner, templates } => {
+                let (a, c) = (&templates.0, &templates.1);
+                let [na, q1, q2, nat, q1t, q2t] = learner.nets();
+                let [aa, a1, a2] = learner.adams();
+                let save = |m: Result<(), burn::store::RecordError>| m.map_err(e);
+                save(with_params(a.clone(), &slices(&[&na.p])).save_file(dir.join("actor.bpk")))?;
+                save(
+                    with_params(c.clone(), &slices(&[&q1.p, &q2.p]))
+                        .save_file(dir.join("critic.bpk")),
+                )?;
+                save(
+                    with_params(a.clone(), &slices(&[&nat.p]))
+                        .save_file(dir.join("actor_target.bpk")),
+                )?;
+                save(
+                    with_params(c.clone(), &slices(&[&q1t.p, &q2t.p]))
+                        .save_file(dir.join("critic_target.bpk")),
+                )?;
+                let actor_moments = Moments {
+                    m: with_params(a.clone(), &slices(&[&aa.m])),
+                    v: with_params(a.clone(), &slices(&[&aa.v])),
+                };
+                save(actor_moments.save_file(dir.join("actor_adam.bpk")))?;
+                let critic_moments = Moments {
+                    m: with_params(c.clone(), &slices(&[&a1.m, &a2.m])),
+                    v: with_params(c.clone(), &slices(&[&a1.v, &a2.v])),
+                };
+                save(critic_moments.save_file(dir.join("critic_adam.bpk")))?;
+                let steps = format!("{} {} {}", aa.t, a1.t, a2.t);
+                std::fs::write(dir.join("adam_steps"), steps).map_err(|e| e.to_string())?;
+            }
+        }
+        std::fs::write(dir.join("updates"), self.updates.to_string()).map_err(|e| e.to_string())
+    }
+
+    /// Loads what [`Td3::save`] wrote (the learner must have been built with the same shapes, and
+    /// on the same kind of device: the two engines' optimiser states are different files).
+    pub fn load(&mut self, dir: &std::path::Path) -> Result<(), String> {
+        let e = |what: &str, err: burn::store::RecordError| {
+            format!("{}: {err}", dir.join(what).display())
+        };
+        let other = |mine: &str, theirs: &str, device: &str| -> Result<(), String> {
+            if !dir.join(mine).exists() && dir.join(theirs).exists() {
+                return Err(format!(
+                    "{}: missing; this checkpoint's optimiser state ({theirs}) was written by the {device} learner — resume it with that --device",
+                    dir.join(mine).display()
+                ));
+            }
+            Ok(())
+        };
+        match &mut self.engine {
+            Engine::Burn(p) => {
+                other("actor_opt.bpk", "actor_adam.bpk", "CPU (--device cpu)")?;
+                p.actor = p
+                    .actor
+                    .clone()
+                    .try_load_file(dir.join("actor.bpk"))
+                    .map_err(|x| e("actor.bpk", x))?;
+                p.critic = p
+                    .critic
+                    .clone()
+                    .try_load_file(dir.join("critic.bpk"))
+                    .map_err(|x| e("critic.bpk", x))?;
+                p.actor_target = p
+                    .actor_target
+                    .clone()
+                    .try_load_file(dir.join("actor_target.bpk"))
+                    .map_err(|x| e("actor_target.bpk", x))?;
+                p.critic_target = p
+                    .critic_target
+                    .clone()
+                    .try_load_file(dir.join("critic_target.bpk"))
+                    .map_err(|x| e("critic_target.bpk", x))?;
+                let rec = burn::optim::OptimizerRecord::load(dir.join("actor_opt.bpk"))
+                    .map_err(|x| e("actor_opt.bpk", x))?;
+                p.actor_opt = p.actor_opt.clone().load_record(rec);
+                let rec = burn::optim::OptimizerRecord::load(dir.join("critic_opt.bpk"))
+                    .map_err(|x| e("critic_opt.bpk", x))?;
+                p.critic_opt = p.critic_opt.clone().load_record(rec);
+            }
+            Engine::Cpu { learner, templates } => {
+                other(
+                    "actor_adam.bpk",
+                    "actor_opt.bpk",
+                    "wgpu (--device gpu or software)",
+                )?;
+                let (a, c) = (&templates.0, &templates.1);
+                let (o, i) = self.dims;
+                let load_a = |f: &str| -> Result<td3_cpu::Net, String> {
+                    let m = a.clone().try_load_file(dir.join(f)).map_err(|x| e(f, x))?;
+                    td3_cpu::Net::from_params(params_of(&m), o, i).ok_or_else(|| {
+                        format!("{}: not an actor of this shape", dir.join(f).display())
+                    })
+                };
+                let load_c = |f: &str| -> Result<(td3_cpu::Net, td3_cpu::Net), String> {
+                    let m = c.clone().try_load_file(dir.join(f)).map_err(|x| e(f, x))?;
+                    let mut p = params_of(&m);
+                    let q2 = p.split_off(6);
+                    let bad =
+                        || format!("{}: not twin critics of this shape", dir.join(f).display());
+                    Ok((
+                        td3_cpu::Net::from_params(p, o + i, 1).ok_or_else(bad)?,
+                        td3_cpu::Net::from_params(q2, o + i, 1).ok_or_else(bad)?,
+                    ))
+                };
+                let actor = load_a("actor.bpk")?;
+                let (q1, q2) = load_c("critic.bpk")?;
+                let actor_t = load_a("actor_target.bpk")?;
+                let (q1t, q2t) = load_c("critic_target.bpk")?;
+                let f = "actor_adam.bpk";
+                let am: Moments<Mlp> = Moments {
+                    m: a.clone(),
+                    v: a.clone(),
+                }
+                .try_load_file(dir.join(f))
+                .map_err(|x| e(f, x))?;
+                let f = "critic_adam.bpk";
+                let cm: Moments<Twin> = Moments {
+                    m: c.clone(),
+                    v: c.clone(),
+                }
+                .try_load_file(dir.join(f))
+                .map_err(|x| e(f, x))?;
+                let f = dir.join("adam_steps");
+                let steps: Vec<u32> = std::fs::read_to_string(&f)
+                    .map_err(|x| format!("{}: {x}", f.display()))?
+                    .split_whitespace()
+                    .map(|s| s.parse())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| format!("{}: not three step counts", f.display()))?;
+                let [ta, t1, t2] = steps[..] else {
+                    return Err(format!("{}: not three step counts", f.display()));
+                };
+                let (mut c_m, mut c_v) = (params_of(&cm.m), params_of(&cm.v));
+                let (c_m2, c_v2) = (c_m.split_off(6), c_v.split_off(6));
+                let adam = |m, v, t| td3_cpu::Adam { m, v, t };
+                learner.set_nets([actor, q1, q2, actor_t, q1t, q2t]);
+                learner.set_adams([
+                    adam(params_of(&am.m), params_of(&am.v), ta),
+                    adam(c_m, c_v, t1),
+                    adam(c_m2, c_v2, t2),
+                ]);
+            }
+        }
+        let u = std::fs::read_to_string(dir.join("updates"))
+            .map_err(|x| format!("{}: {x}", dir.join("updates").display()))?;
+        self.updates = u
+            .trim()
+            .parse()
+            .map_err(|_| format!("{}: not a number", dir.join("updates").display()))?;
+        Ok(())
+    }
+
+    /// Whether every parameter of the actor and critics is finite.
+    pub fn is_finite(&self) -> bool {
+        match &self.engine {
+            Engine::Burn(p) => {
+                let mut f = Finite(true);
+                p.actor.visit(&mut f);
+                p.critic.visit(&mut f);
+                f.0
+            }
+            Engine::Cpu { learner, .. } => learner.nets()[..3].iter().all(|n| n.is_finite()),
+        }
+    }
+}
+
+/// A 2-d tensor's values, row-major, on the host.
+fn host(t: Tensor<2>) -> Vec<f32> {
+    t.into_data()
+        .convert::<f32>()
+        .try_into_vec::<f32>()
+        .expect("f32 tensor")
+}
+
+impl BurnParts {
+    fn update(
+        &mut self,
+        cfg: &Td3Config,
+        b: &Batch,
+        updates: u64,
+        key: Key,
+        device: &Device,
+    ) -> UpdateStats {
         let n = b.obs.dims()[0];
         let act_dim = b.act.dims()[1];
         // ── TD target (no gradients) ──
-        let key = self.key();
         let z: Vec<f32> = (0..(n * act_dim) as u32)
             .map(|i| cfg.target_noise * normal(key, Stream::Learner, i))
             .collect();
-        let eps = Tensor::<2>::from_data(TensorData::new(z, [n, act_dim]), &self.device)
+        let eps = Tensor::<2>::from_data(TensorData::new(z, [n, act_dim]), device)
             .clamp(-cfg.noise_clip, cfg.noise_clip);
         let next_act =
             (self.actor_target.forward(b.next_obs.clone()).tanh() + eps).clamp(-1.0, 1.0);
@@ -227,11 +635,10 @@ impl Td3 {
         self.critic = self
             .critic_opt
             .step(cfg.critic_lr, self.critic.clone(), grads);
-        self.updates += 1;
 
         // ── delayed actor and targets ──
         let mut actor_loss = None;
-        if self.updates % cfg.policy_delay as u64 == 0 {
+        if (updates + 1).is_multiple_of(cfg.policy_delay as u64) {
             let pi = self.actor.forward(obs.clone()).tanh();
             let x = Tensor::cat(vec![obs, pi.clone()], 1);
             let q = self.critic.q1.forward(x);
@@ -257,90 +664,6 @@ impl Td3 {
             actor_loss,
             q_mean: stats_q,
         }
-    }
-
-    /// The online actor (for saving and evaluation).
-    pub fn actor(&self) -> &Mlp {
-        &self.actor
-    }
-
-    /// Writes networks, targets and optimiser states into `dir` (burnpack files).
-    pub fn save(&self, dir: &std::path::Path) -> Result<(), String> {
-        std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
-        let e = |e: burn::store::RecordError| e.to_string();
-        self.actor
-            .clone()
-            .save_file(dir.join("actor.bpk"))
-            .map_err(e)?;
-        self.critic
-            .clone()
-            .save_file(dir.join("critic.bpk"))
-            .map_err(e)?;
-        self.actor_target
-            .clone()
-            .save_file(dir.join("actor_target.bpk"))
-            .map_err(e)?;
-        self.critic_target
-            .clone()
-            .save_file(dir.join("critic_target.bpk"))
-            .map_err(e)?;
-        self.actor_opt
-            .to_record()
-            .save(dir.join("actor_opt.bpk"))
-            .map_err(e)?;
-        self.critic_opt
-            .to_record()
-            .save(dir.join("critic_opt.bpk"))
-            .map_err(e)?;
-        std::fs::write(dir.join("updates"), self.updates.to_string()).map_err(|e| e.to_string())
-    }
-
-    /// Loads what [`Td3::save`] wrote (the learner must have been built with the same shapes).
-    pub fn load(&mut self, dir: &std::path::Path) -> Result<(), String> {
-        let e = |what: &str, err: burn::store::RecordError| {
-            format!("{}: {err}", dir.join(what).display())
-        };
-        self.actor = self
-            .actor
-            .clone()
-            .try_load_file(dir.join("actor.bpk"))
-            .map_err(|x| e("actor.bpk", x))?;
-        self.critic = self
-            .critic
-            .clone()
-            .try_load_file(dir.join("critic.bpk"))
-            .map_err(|x| e("critic.bpk", x))?;
-        self.actor_target = self
-            .actor_target
-            .clone()
-            .try_load_file(dir.join("actor_target.bpk"))
-            .map_err(|x| e("actor_target.bpk", x))?;
-        self.critic_target = self
-            .critic_target
-            .clone()
-            .try_load_file(dir.join("critic_target.bpk"))
-            .map_err(|x| e("critic_target.bpk", x))?;
-        let rec = burn::optim::OptimizerRecord::load(dir.join("actor_opt.bpk"))
-            .map_err(|x| e("actor_opt.bpk", x))?;
-        self.actor_opt = self.actor_opt.clone().load_record(rec);
-        let rec = burn::optim::OptimizerRecord::load(dir.join("critic_opt.bpk"))
-            .map_err(|x| e("critic_opt.bpk", x))?;
-        self.critic_opt = self.critic_opt.clone().load_record(rec);
-        let u = std::fs::read_to_string(dir.join("updates"))
-            .map_err(|x| format!("{}: {x}", dir.join("updates").display()))?;
-        self.updates = u
-            .trim()
-            .parse()
-            .map_err(|_| format!("{}: not a number", dir.join("updates").display()))?;
-        Ok(())
-    }
-
-    /// Whether every parameter of the actor and critics is finite.
-    pub fn is_finite(&self) -> bool {
-        let mut f = Finite(true);
-        self.actor.visit(&mut f);
-        self.critic.visit(&mut f);
-        f.0
     }
 }
 

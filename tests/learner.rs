@@ -170,3 +170,128 @@ fn behaviour_cloning_term_pulls_the_actor_to_demonstrated_actions() {
         "without flags: {unflagged} vs {imitating}"
     );
 }
+
+/// The CPU path's hand-written update (`shoal::td3_cpu`) against burn's autodiff learner, the
+/// oracle: from the same weights and on the same batches, eight updates (four actor and target
+/// updates) give the same losses and the same networks, with and without the behaviour-cloning
+/// term. A wrong gradient, Adam step or schedule moves the parameters by ~1e-3 or more after one
+/// update (the learning rates); float reassociation stays near 1e-6.
+#[test]
+fn hand_written_cpu_update_matches_burns_autodiff() {
+    let device = Device::flex();
+    let close = |a: f32, b: f32, what: &str| {
+        assert!(
+            (a - b).abs() <= 1e-4 * (1.0 + a.abs().max(b.abs())),
+            "{what}: burn {a} vs cpu {b}"
+        );
+    };
+    for bc in [0.0f32, 2.5] {
+        let cfg = Td3Config {
+            hidden: [64, 48],
+            critic_lr: 1e-3,
+            batch_size: 96,
+            bc_weight: bc,
+            ..Td3Config::default()
+        };
+        let mut oracle = Td3::new_burn(9, 2, cfg.clone(), &device).seeded(5, 1);
+        let mut cpu = Td3::new(9, 2, cfg.clone(), &device).seeded(5, 1);
+        assert!(cpu.is_cpu_engine() && !oracle.is_cpu_engine());
+        cpu.start_from(&oracle);
+        assert_eq!(cpu.actor_params(), oracle.actor_params());
+        let start = cpu.actor_params();
+        for u in 0..8u64 {
+            let n = cfg.batch_size;
+            let col = |c: usize, salt: u32| {
+                let v: Vec<f32> = (0..(n * c) as u32)
+                    .map(|i| {
+                        let k = shoal::rng::Key::new(u, salt, i);
+                        shoal::rng::normal(k, shoal::rng::Stream::Learner, 0).clamp(-1.0, 1.0)
+                    })
+                    .collect();
+                Tensor::<2>::from_data(TensorData::new(v, [n, c]), &device)
+            };
+            let b = Batch {
+                obs: col(9, 0),
+                act: col(2, 1),
+                reward: col(1, 2),
+                next_obs: col(9, 3),
+                terminated: col(1, 4).greater_elem(0.8).float(),
+                demo: (bc > 0.0).then(|| col(1, 5).greater_elem(0.0).float()),
+            };
+            let (so, sc) = (oracle.update(&b), cpu.update(&b));
+            close(so.critic_loss, sc.critic_loss, "critic loss");
+            close(so.q_mean, sc.q_mean, "mean Q");
+            assert_eq!(so.actor_loss.is_some(), sc.actor_loss.is_some(), "schedule");
+            if let (Some(a), Some(b)) = (so.actor_loss, sc.actor_loss) {
+                close(a, b, "actor loss");
+            }
+        }
+        let max_diff = |x: Vec<Vec<f32>>, y: Vec<Vec<f32>>| {
+            x.iter()
+                .flatten()
+                .zip(y.iter().flatten())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max)
+        };
+        let moved = max_diff(start, cpu.actor_params());
+        assert!(moved > 1e-3, "the actor trained (moved {moved})");
+        let da = max_diff(oracle.actor_params(), cpu.actor_params());
+        let dc = max_diff(oracle.critic_params(), cpu.critic_params());
+        assert!(
+            da < 1e-5 && dc < 1e-5,
+            "bc {bc}: actor differs by {da}, critics by {dc}"
+        );
+        let obs = Tensor::<2>::random([32, 9], Distribution::Uniform(-1.0, 1.0), &device);
+        let (ao, ac) = (oracle.act(obs.clone()), cpu.act(obs));
+        let d = (ao - ac).abs().max().into_scalar::<f32>();
+        assert!(d < 1e-5, "actions differ by {d}");
+    }
+}
+
+/// A CPU-engine checkpoint holds everything the next update depends on (networks, targets, Adam
+/// moments and step counts, the update counter): a learner loaded from it makes the same update
+/// as the one that wrote it, bit for bit. A burn-engine learner refuses it, naming the file.
+#[test]
+fn cpu_learner_checkpoint_round_trips_and_the_other_engine_refuses_it() {
+    let device = Device::flex();
+    let cfg = Td3Config {
+        hidden: [32, 24],
+        batch_size: 64,
+        ..Td3Config::default()
+    };
+    let (s, _) = bandit_batch(512, None, 0.0, &device);
+    let mut replay = Replay::new(1024, 2, 2, &device);
+    replay.push(&s);
+    let mut a = Td3::new(2, 2, cfg.clone(), &device).seeded(9, 0);
+    for _ in 0..5 {
+        let b = replay.sample(cfg.batch_size, a.key());
+        a.update(&b);
+    }
+    let dir = std::env::temp_dir().join(format!("shoal-ckpt-{}", std::process::id()));
+    a.save(&dir).unwrap();
+    let mut b = Td3::new(2, 2, cfg.clone(), &device).seeded(9, 0);
+    b.load(&dir).unwrap();
+    assert_eq!(b.updates, 5);
+    for _ in 0..3 {
+        let batch = replay.sample(cfg.batch_size, a.key());
+        a.update(&batch);
+        b.update(&batch);
+    }
+    assert_eq!(
+        a.actor_params(),
+        b.actor_params(),
+        "actor after 3 more updates"
+    );
+    assert_eq!(
+        a.critic_params(),
+        b.critic_params(),
+        "critics after 3 more updates"
+    );
+    let mut other = Td3::new_burn(2, 2, cfg, &device);
+    let err = other.load(&dir).unwrap_err();
+    assert!(
+        err.contains("actor_opt.bpk") && err.contains("--device"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
