@@ -1,4 +1,6 @@
-//! Where the time of one TD3 update goes on burn `flex` (batch 256, 400/300): a quick profile.
+//! Where the time of one TD3 update goes on burn `flex` (batch 256, 400/300): a quick profile of
+//! burn's autodiff learner (`Td3::new_burn`; `Td3::new` on the CPU device is the hand-written
+//! learner, which `trainer bench --learner` measures against it).
 use std::time::Instant;
 
 use burn::tensor::{Device, Distribution, Tensor};
@@ -7,7 +9,7 @@ use shoal::td3::{Batch, Td3, Td3Config, soft_update};
 fn main() {
     let device = Device::flex();
     let cfg = Td3Config::default();
-    let mut agent = Td3::new(9, 2, cfg.clone(), &device);
+    let mut agent = Td3::new_burn(9, 2, cfg.clone(), &device);
     let rnd =
         |r: usize, c: usize| Tensor::<2>::random([r, c], Distribution::Uniform(-1.0, 1.0), &device);
     let b = Batch {

@@ -1,7 +1,9 @@
 //! TD3 (Fujimoto et al. 2018; paper §2.2.1, §4, Algorithm 1): one deterministic actor, twin critics,
 //! target copies of all three, Adam, delayed policy updates and clipped target-policy smoothing.
-//! One [`Td3`] per vehicle role; it lives on any burn device (`Device::flex()` on the CPU path, the
-//! wgpu device on the GPU path) and trains on an autodiff view of it.
+//! One [`Td3`] per vehicle role. Two engines compute the same update: on a wgpu device (the GPU
+//! path) burn modules trained on the device's autodiff view; on the CPU device (`Device::flex()`)
+//! the hand-written update of [`crate::td3_cpu`], about twice as fast as burn `flex` there and held
+//! to the burn engine by `tests/learner.rs`. Both read and write the same network files.
 //!
 //! Networks: two hidden ReLU layers (400, 300 in the paper); the actor ends in `tanh` (actions are
 //! normalised to `[-1, 1]`, mapped to thrust and rudder by the environment). The TD target

@@ -1,5 +1,5 @@
 //! `trainer train`: three TD3 agents — leader, left followers, right followers — trained on the
-//! batched transitions of the environment (the CPU reference with burn's `flex` backend on the CPU
+//! batched transitions of the environment (the CPU reference and the hand-written CPU learner on the CPU
 //! path; the WGSL environment and wgpu learners on one device on the GPU path).
 //!
 //! [`run`] reads top to bottom like CleanRL's `td3_continuous_action.py`: act → step → store →
