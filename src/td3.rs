@@ -210,14 +210,6 @@ fn with_params<M: Module>(m: M, params: &[&[f32]]) -> M {
     m.map(&mut Set(params.iter()))
 }
 
-/// Moments of one network's Adam state, as modules of its shape (checkpoint files of the CPU
-/// engine).
-#[derive(Module, Debug)]
-struct Moments<M: Module> {
-    m: M,
-    v: M,
-}
-
 impl Td3 {
     /// A learner for `obs_dim` → `act_dim` on `device` (the non-autodiff device). On the CPU
     /// device (`Device::flex()`) it runs the hand-written update of [`crate::td3_cpu`]; on any
@@ -389,10 +381,9 @@ impl Td3 {
         stats
     }
 
-    /// Writes networks, targets and optimiser states into `dir` (burnpack files). The networks'
-    /// files are the same for both engines; the optimiser state is burn's record
-    /// (`actor_opt.bpk`, `critic_opt.bpk`) for the burn engine and the Adam moments as modules
-    /// (`actor_adam.bpk`, `critic_adam.bpk`) for the CPU engine.
+    /// Writes networks, targets and optimiser states into `dir` (burnpack files: `actor.bpk`,
+    /// `critic.bpk`, their `_target` twins, `actor_opt.bpk` / `critic_opt.bpk` in burn's optimiser
+    /// record format, `updates`). Both engines write and read the same files.
     pub fn save(&self, dir: &std::path::Path) -> Result<(), String> {
         std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
         let e = |e: burn::store::RecordError| e.to_string();
@@ -441,41 +432,26 @@ impl Td3 {
                     with_params(c.clone(), &slices(&[&q1t.p, &q2t.p]))
                         .save_file(dir.join("critic_target.bpk")),
                 )?;
-                let actor_moments = Moments {
-                    m: with_params(a.clone(), &slices(&[&aa.m])),
-                    v: with_params(a.clone(), &slices(&[&aa.v])),
-                };
-                save(actor_moments.save_file(dir.join("actor_adam.bpk")))?;
-                let critic_moments = Moments {
-                    m: with_params(c.clone(), &slices(&[&a1.m, &a2.m])),
-                    v: with_params(c.clone(), &slices(&[&a1.v, &a2.v])),
-                };
-                save(critic_moments.save_file(dir.join("critic_adam.bpk")))?;
-                let steps = format!("{} {} {}", aa.t, a1.t, a2.t);
-                std::fs::write(dir.join("adam_steps"), steps).map_err(|e| e.to_string())?;
+                let (pa, pq1, pq2) = (
+                    param_paths("", 6),
+                    param_paths("q1.", 6),
+                    param_paths("q2.", 6),
+                );
+                save_adam(&dir.join("actor_opt.bpk"), a, &[(aa, &pa)])?;
+                save_adam(&dir.join("critic_opt.bpk"), c, &[(a1, &pq1), (a2, &pq2)])?;
             }
         }
         std::fs::write(dir.join("updates"), self.updates.to_string()).map_err(|e| e.to_string())
     }
 
-    /// Loads what [`Td3::save`] wrote (the learner must have been built with the same shapes, and
-    /// on the same kind of device: the two engines' optimiser states are different files).
+    /// Loads what [`Td3::save`] wrote, by either engine (the learner must have been built with the
+    /// same shapes).
     pub fn load(&mut self, dir: &std::path::Path) -> Result<(), String> {
         let e = |what: &str, err: burn::store::RecordError| {
             format!("{}: {err}", dir.join(what).display())
         };
-        let other = |mine: &str, theirs: &str, device: &str| -> Result<(), String> {
-            if !dir.join(mine).exists() && dir.join(theirs).exists() {
-                return Err(format!(
-                    "{}: missing; this checkpoint's optimiser state ({theirs}) was written by the {device} learner — resume it with that --device",
-                    dir.join(mine).display()
-                ));
-            }
-            Ok(())
-        };
         match &mut self.engine {
             Engine::Burn(p) => {
-                other("actor_opt.bpk", "actor_adam.bpk", "CPU (--device cpu)")?;
                 p.actor = p
                     .actor
                     .clone()
@@ -504,11 +480,6 @@ impl Td3 {
                 p.critic_opt = p.critic_opt.clone().load_record(rec);
             }
             Engine::Cpu { learner, templates } => {
-                other(
-                    "actor_adam.bpk",
-                    "actor_opt.bpk",
-                    "wgpu (--device gpu or software)",
-                )?;
                 let (a, c) = (&templates.0, &templates.1);
                 let (o, i) = self.dims;
                 let load_a = |f: &str| -> Result<td3_cpu::Net, String> {
@@ -532,39 +503,11 @@ impl Td3 {
                 let (q1, q2) = load_c("critic.bpk")?;
                 let actor_t = load_a("actor_target.bpk")?;
                 let (q1t, q2t) = load_c("critic_target.bpk")?;
-                let f = "actor_adam.bpk";
-                let am: Moments<Mlp> = Moments {
-                    m: a.clone(),
-                    v: a.clone(),
-                }
-                .try_load_file(dir.join(f))
-                .map_err(|x| e(f, x))?;
-                let f = "critic_adam.bpk";
-                let cm: Moments<Twin> = Moments {
-                    m: c.clone(),
-                    v: c.clone(),
-                }
-                .try_load_file(dir.join(f))
-                .map_err(|x| e(f, x))?;
-                let f = dir.join("adam_steps");
-                let steps: Vec<u32> = std::fs::read_to_string(&f)
-                    .map_err(|x| format!("{}: {x}", f.display()))?
-                    .split_whitespace()
-                    .map(|s| s.parse())
-                    .collect::<Result<_, _>>()
-                    .map_err(|_| format!("{}: not three step counts", f.display()))?;
-                let [ta, t1, t2] = steps[..] else {
-                    return Err(format!("{}: not three step counts", f.display()));
-                };
-                let (mut c_m, mut c_v) = (params_of(&cm.m), params_of(&cm.v));
-                let (c_m2, c_v2) = (c_m.split_off(6), c_v.split_off(6));
-                let adam = |m, v, t| td3_cpu::Adam { m, v, t };
+                let am = load_adam(&dir.join("actor_opt.bpk"), &param_paths("", 6), &actor)?;
+                let c1 = load_adam(&dir.join("critic_opt.bpk"), &param_paths("q1.", 6), &q1)?;
+                let c2 = load_adam(&dir.join("critic_opt.bpk"), &param_paths("q2.", 6), &q2)?;
                 learner.set_nets([actor, q1, q2, actor_t, q1t, q2t]);
-                learner.set_adams([
-                    adam(params_of(&am.m), params_of(&am.v), ta),
-                    adam(c_m, c_v, t1),
-                    adam(c_m2, c_v2, t2),
-                ]);
+                learner.set_adams([am, c1, c2]);
             }
         }
         let u = std::fs::read_to_string(dir.join("updates"))
@@ -588,6 +531,121 @@ impl Td3 {
             Engine::Cpu { learner, .. } => learner.nets()[..3].iter().all(|n| n.is_finite()),
         }
     }
+}
+
+/// Module paths of an [`Mlp`]'s parameters in visiting order, under `prefix` (`""`, `"q1."`).
+fn param_paths(prefix: &str, n: usize) -> Vec<String> {
+    [
+        "l1.weight",
+        "l1.bias",
+        "l2.weight",
+        "l2.bias",
+        "l3.weight",
+        "l3.bias",
+    ]
+    .iter()
+    .take(n)
+    .map(|p| format!("{prefix}{p}"))
+    .collect()
+}
+
+/// Writes Adam states as burn 0.22's optimiser record (`<param id>.momentum.moment_1` /
+/// `moment_2` tensors, `<id>.momentum.time` and `<id>.__rank` scalars, the module path as the id's
+/// metadata), keyed by the parameter ids of `template` (the module whose files are written
+/// beside it), so either engine resumes from either engine's checkpoint.
+fn save_adam<M: Module>(
+    path: &std::path::Path,
+    template: &M,
+    adams: &[(&td3_cpu::Adam, &Vec<String>)],
+) -> Result<(), String> {
+    use burn::store::burn_pack::{Bytes, DType, Scalar, Tensor as PackTensor, Writer};
+    struct Ids(Vec<(u64, Vec<usize>)>);
+    impl ModuleVisitor for Ids {
+        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+            self.0.push((p.id.val(), p.val().dims().to_vec()));
+        }
+    }
+    let mut ids = Ids(Vec::new());
+    template.visit(&mut ids);
+    let mut tensors = Vec::new();
+    let mut meta = Vec::new();
+    let mut k = 0;
+    for (adam, paths) in adams {
+        for (j, path) in paths.iter().enumerate() {
+            let (id, shape) = ids.0[k].clone();
+            k += 1;
+            for (leaf, data) in [("moment_1", &adam.m[j]), ("moment_2", &adam.v[j])] {
+                tensors.push(PackTensor::new(
+                    format!("{id}.momentum.{leaf}"),
+                    DType::F32,
+                    shape.clone(),
+                    Some(id),
+                    Bytes::from_elems(data.clone()),
+                ));
+            }
+            meta.push((id, path.clone(), shape.len(), adam.t));
+        }
+    }
+    let mut w = Writer::new(tensors);
+    for (id, path, rank, t) in meta {
+        w = w
+            .with_scalar(&format!("{id}.__rank"), Scalar::UInt(rank as u64))
+            .with_scalar(&format!("{id}.momentum.time"), Scalar::UInt(t as u64))
+            .with_metadata(&id.to_string(), &path);
+    }
+    w.write_to_file(path)
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Reads one network's Adam state from a burn 0.22 optimiser record (as [`save_adam`] and burn's
+/// `ModuleOptimizer::to_record` write it), finding each parameter by its module path.
+fn load_adam(
+    path: &std::path::Path,
+    paths: &[String],
+    net: &td3_cpu::Net,
+) -> Result<td3_cpu::Adam, String> {
+    use burn::store::burn_pack::Reader;
+    let bad = |what: String| format!("{}: {what}", path.display());
+    let r = Reader::from_file(path).map_err(|e| bad(e.to_string()))?;
+    let by_path: HashMap<&str, &str> = r
+        .metadata()
+        .iter()
+        .map(|(id, p)| (p.as_str(), id.as_str()))
+        .collect();
+    let (mut m, mut v, mut t) = (Vec::new(), Vec::new(), None);
+    for (j, p) in paths.iter().enumerate() {
+        let id = by_path
+            .get(p.as_str())
+            .ok_or_else(|| bad(format!("no Adam state for parameter `{p}`")))?;
+        for (leaf, out) in [("moment_1", &mut m), ("moment_2", &mut v)] {
+            let bytes = r
+                .tensor_data(&format!("{id}.momentum.{leaf}"))
+                .map_err(|e| bad(format!("`{p}` {leaf}: {e}")))?;
+            let xs: Vec<f32> = bytes
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect();
+            if xs.len() != net.p[j].len() {
+                return Err(bad(format!(
+                    "`{p}` {leaf} has {} values, the network {}",
+                    xs.len(),
+                    net.p[j].len()
+                )));
+            }
+            out.push(xs);
+        }
+        let steps = r
+            .scalars()
+            .get(&format!("{id}.momentum.time"))
+            .and_then(|s| u32::try_from(*s).ok())
+            .ok_or_else(|| bad(format!("`{p}`: no step count")))?;
+        t = Some(steps);
+    }
+    Ok(td3_cpu::Adam {
+        m,
+        v,
+        t: t.unwrap_or(0),
+    })
 }
 
 /// A 2-d tensor's values, row-major, on the host.

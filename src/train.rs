@@ -368,7 +368,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
     let opened = open(opts.device)?;
     let (device, device_name) = match &opened {
         Opened::Wgpu(d) => (d.device.clone(), opened.describe()),
-        Opened::Cpu => (Device::flex(), "CPU reference + burn flex".to_string()),
+        Opened::Cpu => (Device::flex(), "CPU reference + CPU learner".to_string()),
     };
     let n = cfg.envs as usize;
     let t = &cfg.train;

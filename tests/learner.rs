@@ -248,11 +248,12 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
     }
 }
 
-/// A CPU-engine checkpoint holds everything the next update depends on (networks, targets, Adam
-/// moments and step counts, the update counter): a learner loaded from it makes the same update
-/// as the one that wrote it, bit for bit. A burn-engine learner refuses it, naming the file.
+/// A checkpoint holds everything the next update depends on (networks, targets, Adam moments and
+/// step counts, the update counter), in one format for both engines: a learner loaded from it
+/// makes the same updates as the one that wrote it — bit for bit with the same engine, to float
+/// rounding across engines (CPU ↔ burn autodiff).
 #[test]
-fn cpu_learner_checkpoint_round_trips_and_the_other_engine_refuses_it() {
+fn checkpoints_round_trip_within_and_across_learner_engines() {
     let device = Device::flex();
     let cfg = Td3Config {
         hidden: [32, 24],
@@ -262,36 +263,69 @@ fn cpu_learner_checkpoint_round_trips_and_the_other_engine_refuses_it() {
     let (s, _) = bandit_batch(512, None, 0.0, &device);
     let mut replay = Replay::new(1024, 2, 2, &device);
     replay.push(&s);
-    let mut a = Td3::new(2, 2, cfg.clone(), &device).seeded(9, 0);
-    for _ in 0..5 {
-        let b = replay.sample(cfg.batch_size, a.key());
-        a.update(&b);
+    let make = |burn: bool| {
+        let t = if burn {
+            Td3::new_burn(2, 2, cfg.clone(), &device)
+        } else {
+            Td3::new(2, 2, cfg.clone(), &device)
+        };
+        t.seeded(9, 0)
+    };
+    for (writer_burn, reader_burn) in [(false, false), (false, true), (true, false), (true, true)] {
+        let mut a = make(writer_burn);
+        for _ in 0..5 {
+            let b = replay.sample(cfg.batch_size, a.key());
+            a.update(&b);
+        }
+        let dir = std::env::temp_dir().join(format!(
+            "shoal-ckpt-{}-{writer_burn}-{reader_burn}",
+            std::process::id()
+        ));
+        a.save(&dir).unwrap();
+        let mut b = make(reader_burn);
+        b.load(&dir).unwrap();
+        assert_eq!(b.updates, 5);
+        let fresh = make(reader_burn);
+        for _ in 0..3 {
+            let batch = replay.sample(cfg.batch_size, a.key());
+            a.update(&batch);
+            b.update(&batch);
+        }
+        let diff = |x: Vec<Vec<f32>>, y: Vec<Vec<f32>>| {
+            x.iter()
+                .flatten()
+                .zip(y.iter().flatten())
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0f32, f32::max)
+        };
+        let case = format!(
+            "written by {}, read by {}",
+            name(writer_burn),
+            name(reader_burn)
+        );
+        let (da, dc) = (
+            diff(a.actor_params(), b.actor_params()),
+            diff(a.critic_params(), b.critic_params()),
+        );
+        if writer_burn == reader_burn {
+            assert!(da == 0.0 && dc == 0.0, "{case}: actor {da}, critics {dc}");
+        } else {
+            assert!(da < 1e-5 && dc < 1e-5, "{case}: actor {da}, critics {dc}");
+        }
+        // Not vacuous: a learner that kept its initial networks is far from them.
+        let far = diff(fresh.actor_params(), b.actor_params());
+        assert!(
+            far > 1e-3,
+            "{case}: loaded actor within {far} of a fresh one"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
-    let dir = std::env::temp_dir().join(format!("shoal-ckpt-{}", std::process::id()));
-    a.save(&dir).unwrap();
-    let mut b = Td3::new(2, 2, cfg.clone(), &device).seeded(9, 0);
-    b.load(&dir).unwrap();
-    assert_eq!(b.updates, 5);
-    for _ in 0..3 {
-        let batch = replay.sample(cfg.batch_size, a.key());
-        a.update(&batch);
-        b.update(&batch);
+}
+
+fn name(burn: bool) -> &'static str {
+    if burn {
+        "burn autodiff"
+    } else {
+        "the CPU learner"
     }
-    assert_eq!(
-        a.actor_params(),
-        b.actor_params(),
-        "actor after 3 more updates"
-    );
-    assert_eq!(
-        a.critic_params(),
-        b.critic_params(),
-        "critics after 3 more updates"
-    );
-    let mut other = Td3::new_burn(2, 2, cfg, &device);
-    let err = other.load(&dir).unwrap_err();
-    assert!(
-        err.contains("actor_opt.bpk") && err.contains("--device"),
-        "{err}"
-    );
-    let _ = std::fs::remove_dir_all(&dir);
 }
