@@ -22,8 +22,8 @@ def num(m, k, d=2):
 
 for a in (1, 2):
     print(f"\n#### Approach {a}, random episodes\n")
-    print("| condition | controller | episodes | success % [95 % CI] | collisions % | obstacle % | AUV % | time-outs % | formation RMS m | formation RMS ° | time to target s | path m | effort |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| condition | controller | episodes | success % [95 % CI] | collisions % | obstacle % | AUV % | time-outs % | formation RMS m | formation RMS ° | time to target s | path m | effort | rudder °/s |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for cond in ("nominal", "current", "delay_nav"):
         for ctl in ("learned", "baseline"):
             f = out / f"a{a}_{cond}_{ctl}.json"
@@ -33,7 +33,7 @@ for a in (1, 2):
             print(f"| {cond.replace('_', ' + ')} | {ctl} | {m['episodes']} | {pct(m, 'success_rate')} | {100 * m['collision_rate']:.1f} | "
                   f"{100 * m['obstacle_collision_rate']:.1f} | {100 * m['auv_collision_rate']:.1f} | {100 * m['timeout_rate']:.1f} | "
                   f"{num(m, 'formation_dist_rmse_m')} | {num(m, 'formation_angle_rmse_deg', 1)} | {num(m, 'mean_time_to_target_s', 0)} | "
-                  f"{num(m, 'mean_path_length_m', 0)} | {num(m, 'mean_control_effort')} |")
+                  f"{num(m, 'mean_path_length_m', 0)} | {num(m, 'mean_control_effort')} | {num(m, 'mean_rudder_rate_deg_s', 1)} |")
     print(f"\n#### Approach {a}, the paper's scenarios (learned / baseline)\n")
     print("| scenario | episodes | success % | formation RMS m | formation RMS ° |")
     print("|---|---:|---:|---:|---:|")

@@ -130,7 +130,7 @@ fn circumcircle(a: vec2<f32>, b: vec2<f32>, c: vec2<f32>) -> vec3<f32> {
 }
 
 // ── reward.rs ────────────────────────────────────────────────────────────────────────────────
-const NUM_TERMS: u32 = 10u;
+const NUM_TERMS: u32 = 11u;
 const T_TARGET: u32 = 0u;
 const T_OBSTACLE: u32 = 1u;
 const T_COLLISION_AVOID: u32 = 2u;
@@ -141,6 +141,11 @@ const T_ANGLE: u32 = 6u;
 const T_GOAL: u32 = 7u;
 const T_FAILURE: u32 = 8u;
 const T_SPEED: u32 = 9u;
+const T_RUDDER_CHANGE: u32 = 10u;
+
+fn rudder_change(delta: f32, delta_prev: f32, delta_max: f32) -> f32 {
+    return -abs(delta - delta_prev) / (2.0 * delta_max);
+}
 
 fn avoid_penalty(d: f32, d_avoid: f32) -> f32 {
     if (d > d_avoid) {

@@ -35,8 +35,8 @@ const RI_NAV: u32 = 262144u;
 const OBSTACLE_TRIES: u32 = 32u;
 const MAX_VEHICLES: u32 = 16u;
 
-// The row being worked on (RowState's scalar and per-vehicle parts; ring, obstacles and returns
-// stay in `state`).
+// The row being worked on (RowState's scalar and per-vehicle parts; ring, obstacles, returns and
+// the previous rudder commands stay in `state`).
 var<private> base: u32;
 var<private> row_env: u32;
 var<private> veh: array<State6, 16>;
@@ -45,7 +45,7 @@ var<private> head: u32;
 var<private> t: u32;
 var<private> tgt: vec2<f32>;
 var<private> current: vec2<f32>;
-var<private> terms: array<f32, 10>;
+var<private> terms: array<f32, 11>;
 var<private> slot_scaled: array<f32, 8>;
 var<private> slot_bearing: array<f32, 8>;
 var<private> slot_filled: array<bool, 8>;
@@ -235,7 +235,13 @@ fn reset_row(key: Key) {
     t = 0u;
     for (var v = 0u; v < params.nveh; v++) {
         state[base + params.off_ret + v] = 0.0;
+        state[prev_rudder_at(v)] = 0.0;
     }
+}
+
+// RowState::prev_rudder: the `nveh` values after the returns (Layout in wgsl_env.rs).
+fn prev_rudder_at(v: u32) -> u32 {
+    return base + params.off_ret + params.nveh + v;
 }
 
 fn is_terminal(events: u32) -> bool {
@@ -383,6 +389,7 @@ fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
     terms[T_COLLISION_AVOID] = ca;
     terms[T_THRUST] = -abs(input.x) / params.thrust_max;
     terms[T_RUDDER] = -abs(input.y) / params.rudder_max;
+    terms[T_RUDDER_CHANGE] = rudder_change(input.y, state[prev_rudder_at(v)], params.rudder_max);
     if ((failed & (1u << v)) != 0u) {
         terms[T_FAILURE] = -1.0;
     }
@@ -577,6 +584,9 @@ fn step_row(key: Key) {
             terms_out[(row_env * nveh + v) * NUM_TERMS + k] = terms[k];
         }
         state[base + params.off_ret + v] += r;
+    }
+    for (var v = 0u; v < nveh; v++) {
+        state[prev_rudder_at(v)] = inputs[v].y;
     }
 
     let terminated = is_terminal(events);

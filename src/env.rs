@@ -21,7 +21,7 @@ use crate::error::InputError;
 use crate::geometry::{
     MAX_SLOTS, SonarSlot, circumcircle, formation_geometry, relative_bearing, sense, wrap_pi,
 };
-use crate::reward::{NUM_TERMS, avoid_penalty, term, total_reward};
+use crate::reward::{NUM_TERMS, avoid_penalty, rudder_change, term, total_reward};
 use crate::rng::{Key, Stream, normal, uniform_range, uniform01};
 use crate::vehicle::{ActuatorLimits, Plant, VehicleState, rk4_step};
 
@@ -187,6 +187,9 @@ pub struct RowState {
     pub t: u32,
     /// Undiscounted return of each vehicle so far in this episode.
     pub ep_return: Vec<f32>,
+    /// Each vehicle's rudder command at its previous decision, rad (0 at an episode's start: the
+    /// rudder starts centred); the rudder-change term's reference.
+    pub prev_rudder: Vec<f32>,
 }
 
 /// What one batched step returns; row-major, `n` rows.
@@ -455,6 +458,7 @@ fn empty_row(p: &EnvParams) -> RowState {
         current: [0.0; 2],
         t: 0,
         ep_return: vec![0.0; p.nveh],
+        prev_rudder: vec![0.0; p.nveh],
     }
 }
 
@@ -538,6 +542,7 @@ pub fn reset_row(p: &EnvParams, key: Key, row: &mut RowState) {
     fill_history(p, row);
     row.t = 0;
     row.ep_return.fill(0.0);
+    row.prev_rudder.fill(0.0);
 }
 
 /// Draws this episode's obstacles by rejection: `on_path` of them near the line from the leader's
@@ -657,6 +662,9 @@ fn step_row(
         out.reward[v] = r;
         out.terms[v * NUM_TERMS..(v + 1) * NUM_TERMS].copy_from_slice(&terms);
         row.ep_return[v] += r;
+    }
+    for v in 0..nveh {
+        row.prev_rudder[v] = inputs[v].1;
     }
 
     let terminated = is_terminal(events, ends_on_collision);
@@ -842,6 +850,7 @@ fn reward_terms(
     terms[term::COLLISION_AVOID] = ca;
     terms[term::THRUST] = -input.0.abs() / p.limits.thrust[1];
     terms[term::RUDDER] = -input.1.abs() / p.limits.rudder_max;
+    terms[term::RUDDER_CHANGE] = rudder_change(input.1, row.prev_rudder[v], p.limits.rudder_max);
     if failed & (1 << v) != 0 {
         terms[term::FAILURE] = -1.0;
     }

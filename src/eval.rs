@@ -13,6 +13,8 @@
 //! - time to target and path length (the leader's): over successful episodes.
 //! - control effort: mean over vehicles and decisions of `|X_prop|/X_max + |δ_r|/δ_max` (the two
 //!   terms of eq. 15), between 3/13 and 2.
+//! - rudder rate: mean over vehicles and decisions of `|δ_r(t) − δ_r(t−1)| / Δt` in °/s, Δt the
+//!   decision interval and the rudder centred before the first decision — the chatter measure.
 //! - intervals: Wilson score intervals for rates; normal intervals for means; a percentile bootstrap
 //!   over episodes (1 000 resamples, fixed seed) for the RMS errors.
 
@@ -67,6 +69,8 @@ pub struct EpisodeRecord {
     pub path_m: f64,
     /// Sum over vehicles and decisions of `|X|/X_max + |δ|/δ_max`, and the count.
     pub effort: (f64, u64),
+    /// Sum over vehicles and decisions of `|δ_r(t) − δ_r(t−1)|`, degrees, and the count.
+    pub rudder_change: (f64, u64),
     /// Sums of squared distance (m²) and angle (deg²) errors after form-up, and the count.
     pub formation: (f64, f64, u64),
 }
@@ -262,6 +266,9 @@ pub fn run(
                     recs[i].effort.0 +=
                         (x.abs() / p.limits.thrust[1] + d.abs() / p.limits.rudder_max) as f64;
                     recs[i].effort.1 += 1;
+                    let prev = env.rows()[i].prev_rudder[v];
+                    recs[i].rudder_change.0 += ((d - prev).abs() as f64).to_degrees();
+                    recs[i].rudder_change.1 += 1;
                 }
             }
         }
@@ -425,6 +432,10 @@ pub struct EvalMetrics {
     pub mean_control_effort: f64,
     /// 95 % interval.
     pub mean_control_effort_ci95: [f64; 2],
+    /// Mean of `|δ_r(t) − δ_r(t−1)| / Δt` over vehicles and decisions, °/s.
+    pub mean_rudder_rate_deg_s: f64,
+    /// 95 % interval.
+    pub mean_rudder_rate_deg_s_ci95: [f64; 2],
     /// Mean episode return per role (leader, left, right).
     pub mean_return: [f64; 3],
 }
@@ -529,6 +540,13 @@ pub fn metrics(recs: &[EpisodeRecord], h: f32) -> EvalMetrics {
             .iter()
             .filter(|r| r.effort.1 > 0)
             .map(|r| r.effort.0 / r.effort.1 as f64)
+            .collect::<Vec<_>>(),
+    );
+    (m.mean_rudder_rate_deg_s, m.mean_rudder_rate_deg_s_ci95) = mean_ci(
+        &recs
+            .iter()
+            .filter(|r| r.rudder_change.1 > 0)
+            .map(|r| r.rudder_change.0 / r.rudder_change.1 as f64 / h as f64)
             .collect::<Vec<_>>(),
     );
     let mut ret_n = [0u64; 3];
@@ -662,6 +680,14 @@ impl EvalMetrics {
             (
                 "mean_control_effort",
                 val(self.mean_control_effort, self.mean_control_effort_ci95, " "),
+            ),
+            (
+                "mean_rudder_rate_deg_s",
+                val(
+                    self.mean_rudder_rate_deg_s,
+                    self.mean_rudder_rate_deg_s_ci95,
+                    "°/s",
+                ),
             ),
         ];
         rows.iter()

@@ -19,9 +19,10 @@ pub const TERMS: [&str; NUM_TERMS] = [
     "goal",
     "failure",
     "speed",
+    "rudder_change",
 ];
 /// Number of reward terms.
-pub const NUM_TERMS: usize = 10;
+pub const NUM_TERMS: usize = 11;
 
 /// Index of each term in [`TERMS`].
 #[allow(missing_docs)]
@@ -36,6 +37,7 @@ pub mod term {
     pub const GOAL: usize = 7;
     pub const FAILURE: usize = 8;
     pub const SPEED: usize = 9;
+    pub const RUDDER_CHANGE: usize = 10;
 }
 
 /// Weights of the reward terms and the safety margin (the paper gives no values; see MODEL.md).
@@ -65,6 +67,10 @@ pub struct RewardConfig {
     /// Weight of the leader's speed term `−|V_L − V_d| / V_d` (not in the paper: without it the
     /// leader may outrun its followers, which cannot then keep formation) (default: 0.5)
     pub w_speed: f32,
+    /// Weight of `−|δ_r(t) − δ_r(t−1)| / (2 δ_max)`, the change of the rudder command since the
+    /// vehicle's previous decision (0 at an episode's first, from a centred rudder); not in the
+    /// paper, against rudder chatter (MODEL.md) (default: 0.0)
+    pub w_rudder_change: f32,
 }
 
 impl Default for RewardConfig {
@@ -81,6 +87,7 @@ impl Default for RewardConfig {
             w_failure: 50.0,
             d_safe: 5.0,
             w_speed: 0.5,
+            w_rudder_change: 0.0,
         }
     }
 }
@@ -99,8 +106,15 @@ impl RewardConfig {
             self.w_goal,
             self.w_failure,
             self.w_speed,
+            self.w_rudder_change,
         ]
     }
+}
+
+/// The rudder-change term: `−|δ − δ_prev| / (2 δ_max)`, in [−1, 0]. Twin: `rudder_change`.
+#[inline]
+pub fn rudder_change(delta: f32, delta_prev: f32, delta_max: f32) -> f32 {
+    -(delta - delta_prev).abs() / (2.0 * delta_max)
 }
 
 /// Penalty of eqs 12–14: 0 beyond `d_avoid`, `−|d_avoid − d|` inside. Twin: `avoid_penalty`.

@@ -99,7 +99,8 @@ pub struct Layout {
     pub off_misc: usize,
     /// Obstacles, `count × 3`.
     pub off_obst: usize,
-    /// Running episode returns, `nveh`.
+    /// Running episode returns, `nveh`; each vehicle's previous rudder command follows them
+    /// (`nveh` more, at `off_ret + nveh`: the kernel derives that offset).
     pub off_ret: usize,
     /// Total per row.
     pub stride: usize,
@@ -122,7 +123,7 @@ impl Layout {
             off_misc,
             off_obst,
             off_ret,
-            stride: off_ret + nveh,
+            stride: off_ret + 2 * nveh,
         }
     }
 
@@ -147,7 +148,9 @@ impl Layout {
         for (j, o) in row.obstacles.iter().enumerate() {
             out[self.off_obst + 3 * j..self.off_obst + 3 * j + 3].copy_from_slice(o);
         }
-        out[self.off_ret..self.off_ret + row.ep_return.len()].copy_from_slice(&row.ep_return);
+        let n = row.ep_return.len();
+        out[self.off_ret..self.off_ret + n].copy_from_slice(&row.ep_return);
+        out[self.off_ret + n..self.off_ret + 2 * n].copy_from_slice(&row.prev_rudder);
     }
 
     /// Reads a row from its state slice (`template` gives the shapes).
@@ -172,6 +175,8 @@ impl Layout {
         let n = row.ep_return.len();
         row.ep_return
             .copy_from_slice(&data[self.off_ret..self.off_ret + n]);
+        row.prev_rudder
+            .copy_from_slice(&data[self.off_ret + n..self.off_ret + 2 * n]);
         row
     }
 }
@@ -412,6 +417,7 @@ impl WgslEnv {
             current: [0.0; 2],
             t: 0,
             ep_return: vec![0.0; params.nveh],
+            prev_rudder: vec![0.0; params.nveh],
         };
         let mut env = WgslEnv {
             params,

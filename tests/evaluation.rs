@@ -30,6 +30,7 @@ fn rec(events: u32, length: u32, path: f64, form: (f64, f64, u64)) -> EpisodeRec
         returns: vec![(0, -1.0), (1, -2.0), (2, -3.0)],
         path_m: path,
         effort: (2.0, 4),
+        rudder_change: (30.0, 4),
         formation: form,
     }
 }
@@ -62,6 +63,8 @@ fn metrics_follow_their_documented_definitions() {
     // Pooled RMS over the 8 post-form-up decisions: sqrt(4 / 8) m.
     assert!((m.formation_dist_rmse_m - 0.5f64.sqrt()).abs() < 1e-9);
     assert!((m.mean_control_effort - 0.5).abs() < 1e-12);
+    // 30° of rudder travel over 4 decisions of 0.5 s: 7.5° per decision, 15 °/s.
+    assert!((m.mean_rudder_rate_deg_s - 15.0).abs() < 1e-9);
     assert_eq!(m.mean_return, [-1.0, -2.0, -3.0]);
     for (lo, hi, x) in [
         (
@@ -300,6 +303,7 @@ fn eval_json_is_one_object_with_the_documented_names() {
         "mean_time_to_target_s",
         "mean_path_length_m",
         "mean_control_effort",
+        "mean_rudder_rate_deg_s",
         "episodes",
         "success_rate_ci95",
     ] {

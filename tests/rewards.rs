@@ -238,3 +238,42 @@ fn five_vehicle_tree_measures_each_follower_against_its_own_leader() {
     assert_eq!(out.reward.len(), 5);
     assert!(out.reward.iter().all(|r| r.is_finite()));
 }
+
+/// Actions with the leader's rudder at `a` (in [−1, 1]) and everything else at cruise.
+fn leader_rudder(a: f32) -> Vec<f32> {
+    let mut act = cruise(3);
+    act[1] = a;
+    act
+}
+
+#[test]
+fn rudder_change_term_measures_the_change_since_the_previous_decision() {
+    let mut cfg = Config::default();
+    cfg.reward.w_rudder_change = 2.0;
+    let mut env = posed(&cfg);
+    // Half rudder (10° of 20°) from a centred rudder, then full swing to −10°, then held.
+    let mut seen = Vec::new();
+    for a in [0.5, -0.5, -0.5] {
+        env.step(&leader_rudder(a));
+        let l = terms_of(&env, 0);
+        seen.push(l[term::RUDDER_CHANGE]);
+        let w = cfg.reward.weights();
+        let want: f32 = (0..NUM_TERMS).map(|k| w[k] * l[k]).sum();
+        assert!((env.output().reward[0] - want).abs() < 1e-5);
+        for v in [1, 2] {
+            assert_eq!(terms_of(&env, v)[term::RUDDER_CHANGE], 0.0, "F{v}");
+        }
+    }
+    let want = [-10.0 / 40.0, -20.0 / 40.0, 0.0];
+    for (s, w) in seen.iter().zip(want) {
+        assert!((s - w).abs() < 1e-6, "{seen:?} vs {want:?}");
+    }
+    assert!((env.rows()[0].prev_rudder[0] + 10f32.to_radians()).abs() < 1e-6);
+    // An episode that ends (here at the time limit) starts the next one from a centred rudder.
+    env.rows_mut()[0].t = cfg.env.max_steps - 1;
+    env.step(&leader_rudder(-0.5));
+    assert!(env.output().truncated[0]);
+    assert_eq!(env.rows()[0].prev_rudder, vec![0.0; 3]);
+    env.step(&leader_rudder(-0.5));
+    assert!((terms_of(&env, 0)[term::RUDDER_CHANGE] + 0.25).abs() < 1e-6);
+}

@@ -67,6 +67,7 @@ fn flat(row: &RowState) -> Vec<f32> {
     v.extend_from_slice(&row.current);
     row.obstacles.iter().for_each(|s| v.extend_from_slice(s));
     v.extend_from_slice(&row.ep_return);
+    v.extend_from_slice(&row.prev_rudder);
     v.push(row.head as f32);
     v.push(row.t as f32);
     v
@@ -192,6 +193,8 @@ fn config(approach: u8, observation: ObservationKind) -> Config {
     cfg.current.enabled = true;
     cfg.delay.enabled = true;
     cfg.nav_error.enabled = true;
+    // Every reward term weighs in, the rudder-change term (default 0) included.
+    cfg.reward.w_rudder_change = 0.1;
     // Short episodes, so the 200 decisions cross many resets.
     cfg.env.max_steps = 60;
     cfg
