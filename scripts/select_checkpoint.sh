@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Model selection: evaluates every checkpoint of a run on the validation seed (777, which the
+# published numbers never use) and prints one line per checkpoint — success, collisions, formation
+# RMS and rudder rate; with --current also the success under current. Pick by the rule in
+# docs/RESULTS.md ("Model selection"), then report the pick on the evaluation seed.
+#   bash scripts/select_checkpoint.sh RUN_DIR [FROM_STEP] [EPISODES] [--current]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RUN=${1:?usage: select_checkpoint.sh RUN_DIR [FROM_STEP] [EPISODES] [--current]}
+FROM=${2:-0}
+N=${3:-500}
+CUR=${4:-}
+export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/shoal-target}
+T=$CARGO_TARGET_DIR/release/trainer
+[ -x "$T" ] || cargo build --release --quiet
+[ -d "$RUN/checkpoints" ] || { echo "select_checkpoint: $RUN/checkpoints: no such directory" >&2; exit 2; }
+field() { python3 -c "import json,sys; m=json.load(sys.stdin); print(' '.join(f'{m[k]:.3f}' if m[k] is not None else '-' for k in sys.argv[1:]))" "$@"; }
+echo "step success collisions dist_rmse_m angle_rmse_deg rudder_deg_s${CUR:+ success_with_current}"
+for ck in $(ls -d "$RUN"/checkpoints/step_* | sort -t_ -k2 -n); do
+  step=${ck##*_}
+  [ "$step" -ge "$FROM" ] || continue
+  line=$("$T" eval --policy "$ck" --episodes "$N" --seed 777 --json |
+    field success_rate collision_rate formation_dist_rmse_m formation_angle_rmse_deg mean_rudder_rate_deg_s)
+  if [ -n "$CUR" ]; then
+    line="$line $("$T" eval --policy "$ck" --episodes "$N" --seed 777 --current --json | field success_rate)"
+  fi
+  echo "$step $line"
+done
