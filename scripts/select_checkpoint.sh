@@ -16,7 +16,7 @@ T=$CARGO_TARGET_DIR/release/trainer
 [ -d "$RUN/checkpoints" ] || { echo "select_checkpoint: $RUN/checkpoints: no such directory" >&2; exit 2; }
 field() { python3 -c "import json,sys; m=json.load(sys.stdin); print(' '.join(f'{m[k]:.3f}' if m[k] is not None else '-' for k in sys.argv[1:]))" "$@"; }
 echo "step success collisions dist_rmse_m angle_rmse_deg rudder_deg_s${CUR:+ success_with_current}"
-for ck in $(ls -d "$RUN"/checkpoints/step_* | sort -t_ -k2 -n); do
+for ck in $(ls -d "$RUN"/checkpoints/step_* | awk -F_ '{print $NF, $0}' | sort -n | cut -d" " -f2); do
   step=${ck##*_}
   [ "$step" -ge "$FROM" ] || continue
   line=$("$T" eval --policy "$ck" --episodes "$N" --seed 777 --json |
