@@ -534,3 +534,27 @@ fn a_scenario_current_is_centred_on_its_mean_and_switches_the_disturbances_on() 
     assert_eq!(free.episodes_or(500, &noisy), 500);
     assert_eq!(d.episodes_or(500, &cfg), 100, "its own `episodes`");
 }
+
+#[test]
+fn shipped_recipes_are_the_configs_the_shipped_policies_were_trained_with() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for a in [1, 2] {
+        let recipe =
+            Config::from_file(&root.join(format!("configs/shipped_approach{a}.toml"))).unwrap();
+        let mut trained = shoal::policy::read_meta(&root.join(format!("policies/approach{a}")))
+            .unwrap()
+            .config;
+        // What the command line sets, and approach 1's second stage (trained with current).
+        trained.seed = recipe.seed;
+        trained.train.steps = recipe.train.steps;
+        trained.train.minutes = recipe.train.minutes;
+        if a == 1 {
+            assert!(
+                trained.current.enabled,
+                "approach 1's second stage has current"
+            );
+            trained.current.enabled = false;
+        }
+        assert_eq!(recipe, trained, "configs/shipped_approach{a}.toml");
+    }
+}
