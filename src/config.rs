@@ -20,6 +20,18 @@ pub const EMBEDDED_DEFAULT: &str = include_str!("../configs/default.toml");
 pub const MAX_VEHICLES: usize = 16;
 /// Upper bound on obstacles per episode.
 pub const MAX_OBSTACLES: usize = 64;
+/// Upper bound on `envs` (and `trainer bench --envs`).
+pub const MAX_ENVS: u32 = 1 << 20;
+/// Upper bound on `train.replay_size`, rows per agent; what fits is checked against the memory
+/// available (`crate::memory`).
+pub const MAX_REPLAY: u64 = 100_000_000;
+/// Upper bound on each of `train.td3.hidden`.
+pub const MAX_HIDDEN: usize = 4096;
+/// Upper bound on `train.td3.batch_size`.
+pub const MAX_BATCH: usize = 65_536;
+/// Upper bound on episodes of one evaluation (`--episodes`, a scenario's `episodes`,
+/// `train.eval_episodes`).
+pub const MAX_EPISODES: u32 = 1_000_000;
 
 /// Which observation the agents get.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -415,6 +427,7 @@ impl Default for NavErrorConfig {
 impl Config {
     /// Parses TOML text; `origin` names the source in error messages.
     pub fn from_toml(text: &str, origin: &str) -> Result<Config, InputError> {
+        let text = strip_bom(text);
         let value: toml::Table = text
             .parse()
             .map_err(|e: toml::de::Error| toml_error(origin, text, &e))?;
@@ -423,7 +436,7 @@ impl Config {
                 toml::Value::Table(t) => t,
                 _ => unreachable!("a struct serialises to a table"),
             };
-        check_keys(&value, &schema, "", origin)?;
+        check_shape(&value, &schema, origin, &["formation.followers"])?;
         let cfg: Config = toml::from_str(text).map_err(|e| toml_error(origin, text, &e))?;
         cfg.validate()
             .map_err(|(key, msg)| InputError::new(format!("{origin}: key `{key}`: {msg}")))?;
@@ -453,7 +466,7 @@ impl Config {
         let r = &self.reward;
         let nveh = f.followers.len() + 1;
         range("approach", self.approach as f64, 1.0, 2.0)?;
-        range("envs", self.envs as f64, 1.0, 16_777_216.0)?;
+        range("envs", self.envs as f64, 1.0, MAX_ENVS as f64)?;
         range("vehicle.dt", v.dt as f64, 1e-3, 1.0)?;
         range("vehicle.x_g", v.x_g as f64, -0.5, 0.5)?;
         range("vehicle.y_g", v.y_g as f64, -0.5, 0.5)?;
@@ -615,11 +628,18 @@ impl Config {
             0.0,
             1000.0,
         )?;
+        // Each step pushes `envs` rows per vehicle of a role into that role's ring.
+        let per_role = [Side::Left, Side::Right]
+            .map(|side| f.followers.iter().filter(|x| x.side == side).count())
+            .into_iter()
+            .max()
+            .unwrap_or(1)
+            .max(1);
         range(
             "train.replay_size",
             t.replay_size as f64,
-            self.envs as f64,
-            1e9,
+            self.envs as f64 * per_role as f64,
+            MAX_REPLAY as f64,
         )?;
         range("train.ou_alpha", t.ou_alpha as f64, 0.0, 1.0)?;
         range("train.ou_mu", t.ou_mu as f64, -1.0, 1.0)?;
@@ -637,7 +657,7 @@ impl Config {
             1.0,
             1e12,
         )?;
-        range("train.eval_episodes", t.eval_episodes as f64, 0.0, 1e7)?;
+        range("train.eval_episodes", t.eval_episodes as f64, 0.0, MAX_EPISODES as f64)?;
         range(
             "train.obstacles_from_step",
             t.obstacles_from_step as f64,
@@ -651,8 +671,8 @@ impl Config {
             (self.envs as f64 - 1.0).max(0.0),
         )?;
         let l = &t.td3;
-        range("train.td3.hidden[0]", l.hidden[0] as f64, 1.0, 65536.0)?;
-        range("train.td3.hidden[1]", l.hidden[1] as f64, 1.0, 65536.0)?;
+        range("train.td3.hidden[0]", l.hidden[0] as f64, 1.0, MAX_HIDDEN as f64)?;
+        range("train.td3.hidden[1]", l.hidden[1] as f64, 1.0, MAX_HIDDEN as f64)?;
         range("train.td3.actor_lr", l.actor_lr, 1e-8, 1.0)?;
         range("train.td3.critic_lr", l.critic_lr, 1e-8, 1.0)?;
         range("train.td3.gamma", l.gamma as f64, 0.0, 1.0)?;
@@ -665,8 +685,18 @@ impl Config {
             "train.td3.batch_size",
             l.batch_size as f64,
             1.0,
-            1_048_576.0,
+            MAX_BATCH as f64,
         )?;
+        if l.batch_size as u64 > t.replay_size {
+            // Sampling would draw the same few rows again and again.
+            return Err((
+                "train.td3.batch_size".into(),
+                format!(
+                    "must not exceed train.replay_size = {} (got {})",
+                    t.replay_size, l.batch_size
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -723,53 +753,147 @@ impl Config {
     }
 }
 
-fn range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), (String, String)> {
+pub(crate) fn range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), (String, String)> {
     if value.is_finite() && value >= lo && value <= hi {
         Ok(())
+    } else if value.is_nan() || value.is_infinite() {
+        Err((key.to_string(), format!("is not a finite number (got {value})")))
     } else {
         Err((
             key.to_string(),
-            format!("must be in [{lo}, {hi}] (got {value})"),
+            format!("must be in [{}, {}] (got {})", show(lo), show(hi), show(value)),
         ))
     }
 }
 
-/// Rejects keys the schema does not have, naming the full dotted key.
-fn check_keys(
+/// A number as the user wrote it: values that are exactly an `f32` (every `f32` key, widened to
+/// `f64` for the range check) print with `f32`'s shortest form, so `0.1` reads `0.1`, not
+/// `0.10000000149011612`.
+pub(crate) fn show(x: f64) -> String {
+    if (x as f32) as f64 == x {
+        format!("{}", x as f32)
+    } else {
+        format!("{x}")
+    }
+}
+
+/// Text without a leading UTF-8 byte-order mark (editors on Windows write one).
+pub(crate) fn strip_bom(text: &str) -> &str {
+    text.strip_prefix('\u{feff}').unwrap_or(text)
+}
+
+/// Checks a parsed TOML table against `schema` (a serialised example of the same type) before
+/// serde reads it: a key the schema lacks, a table given as anything else (`td3 = []` would
+/// otherwise fall back to the defaults, or be read by position), and a fixed-size array of the
+/// wrong length (serde reads the first elements of a longer one and drops the rest). `lists` are
+/// the dotted paths of the variable-length lists (`[]` stands for any index), whose items are
+/// checked against the schema's first item. Errors name the full dotted key.
+pub(crate) fn check_shape(
     value: &toml::Table,
     schema: &toml::Table,
-    prefix: &str,
     origin: &str,
+    lists: &[&str],
+) -> Result<(), InputError> {
+    check_table(value, schema, "", "", origin, lists)
+}
+
+fn check_table(
+    value: &toml::Table,
+    schema: &toml::Table,
+    path: &str,
+    pattern: &str,
+    origin: &str,
+    lists: &[&str],
 ) -> Result<(), InputError> {
     for (k, v) in value {
-        let path = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
+        let join = |p: &str| {
+            if p.is_empty() {
+                k.clone()
+            } else {
+                format!("{p}.{k}")
+            }
         };
         let Some(s) = schema.get(k) else {
             let mut known: Vec<&str> = schema.keys().map(String::as_str).collect();
             known.sort_unstable();
             return Err(InputError::new(format!(
-                "{origin}: unknown key `{path}` (expected one of: {})",
+                "{origin}: unknown key `{}` (expected one of: {})",
+                join(path),
                 known.join(", ")
             )));
         };
-        match (v, s) {
-            (toml::Value::Table(t), toml::Value::Table(st)) => check_keys(t, st, &path, origin)?,
-            (toml::Value::Array(items), toml::Value::Array(sitems)) => {
-                if let Some(toml::Value::Table(st)) = sitems.first() {
-                    for (i, item) in items.iter().enumerate() {
-                        if let toml::Value::Table(t) = item {
-                            check_keys(t, st, &format!("{path}[{i}]"), origin)?;
-                        }
-                    }
-                }
-            }
-            _ => {}
-        }
+        check_value(v, s, &join(path), &join(pattern), origin, lists)?;
     }
     Ok(())
+}
+
+fn check_value(
+    v: &toml::Value,
+    s: &toml::Value,
+    path: &str,
+    pattern: &str,
+    origin: &str,
+    lists: &[&str],
+) -> Result<(), InputError> {
+    match (v, s) {
+        (toml::Value::Table(t), toml::Value::Table(st)) => {
+            check_table(t, st, path, pattern, origin, lists)
+        }
+        (other, toml::Value::Table(_)) => Err(InputError::new(format!(
+            "{origin}: key `{path}`: expected a table, got {} `{other}`",
+            other.type_str()
+        ))),
+        (toml::Value::Array(items), toml::Value::Array(sitems)) => {
+            if lists.contains(&pattern) {
+                if let Some(item_schema) = sitems.first() {
+                    for (i, item) in items.iter().enumerate() {
+                        check_value(
+                            item,
+                            item_schema,
+                            &format!("{path}[{i}]"),
+                            &format!("{pattern}[]"),
+                            origin,
+                            lists,
+                        )?;
+                    }
+                }
+                Ok(())
+            } else if items.len() != sitems.len() {
+                Err(InputError::new(format!(
+                    "{origin}: key `{path}`: invalid length {}, expected an array of {} values",
+                    items.len(),
+                    sitems.len()
+                )))
+            } else {
+                for (i, (item, is)) in items.iter().zip(sitems).enumerate() {
+                    check_value(item, is, &format!("{path}[{i}]"), pattern, origin, lists)?;
+                }
+                Ok(())
+            }
+        }
+        (toml::Value::Table(_) | toml::Value::Array(_), scalar) => Err(InputError::new(format!(
+            "{origin}: key `{path}`: expected {} {}, got {} {} `{v}`",
+            article(scalar.type_str()),
+            scalar.type_str(),
+            article(v.type_str()),
+            v.type_str(),
+        ))),
+        (scalar, toml::Value::Array(_)) => Err(InputError::new(format!(
+            "{origin}: key `{path}`: expected an array, got {} `{scalar}`",
+            scalar.type_str()
+        ))),
+        // Scalars of another scalar type: serde checks those, with the line number (an integer
+        // where a float goes is fine).
+        _ => Ok(()),
+    }
+}
+
+fn article(type_str: &str) -> &'static str {
+    if type_str.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    }
 }
 
 /// Turns a TOML error into one line: file, line, dotted key where it can be found, message.

@@ -55,6 +55,9 @@ mod reset_index {
 /// costs more than stepping 64 formations; see BENCHMARKS.md).
 pub const PARALLEL_MIN_ROWS: usize = 128;
 
+/// Most worker threads a batch may ask for (`trainer rollout --threads`).
+pub const MAX_THREADS: usize = 256;
+
 /// Placement attempts per obstacle before it is left out of the episode.
 pub const OBSTACLE_TRIES: u32 = 32;
 
@@ -253,6 +256,16 @@ impl BatchedEnv {
     /// thread only), reset with step key 0.
     pub fn new(cfg: &Config, n: usize, threads: usize) -> Result<Self, InputError> {
         let params = EnvParams::new(cfg)?;
+        if threads > MAX_THREADS {
+            return Err(InputError::new(format!(
+                "threads: must be in [0, {MAX_THREADS}] (0 = one per core; got {threads})"
+            )));
+        }
+        crate::memory::check(
+            &[crate::memory::env_need(cfg, n, "envs")],
+            crate::memory::available(),
+            "config",
+        )?;
         let pool = match threads {
             1 => None,
             _ => Some(

@@ -197,6 +197,11 @@ pub fn run(
         None => req.cfg.clone(),
     };
     cfg.seed = req.scenario.and_then(|s| s.seed).unwrap_or(req.seed);
+    crate::memory::check(
+        &[crate::memory::env_need(&cfg, n, "--episodes (or a scenario's episodes)")],
+        crate::memory::available(),
+        "eval",
+    )?;
     let mut cpu = BatchedEnv::new(&cfg, n, 0)?;
     if let Some(s) = req.scenario {
         s.apply(&mut cpu);
@@ -244,7 +249,12 @@ pub fn run(
             ..Trace::default()
         })
         .collect();
-    for _ in 0..cfg.env.max_steps {
+    for k in 0..cfg.env.max_steps {
+        if crate::interrupt::take() {
+            return Err(InputError::interrupted(format!(
+                "Ctrl-C during the evaluation ({n} episodes, at decision {k}); nothing was written"
+            )));
+        }
         let a = actions(ctl, &cfg, &p, &env, &mut baseline);
         // Before the step: traces, path and effort bookkeeping use the pre-step state.
         let before: Vec<[f32; 2]> = env

@@ -12,6 +12,9 @@
 //! - [`replay`]: the replay ring on the learner's device.
 //! - [`reward`]: the reward terms of eqs 11–19.
 //! - [`env`]: the batched CPU reference environment.
+//! - [`memory`]: the memory a run needs, checked against what the machine has before allocating.
+//! - [`rundir`]: a run directory's lock, checkpoint pointer and logs made consistent on resume.
+//! - [`interrupt`]: Ctrl-C: the first press stops the run at the next safe point, a second at once.
 //! - [`wgsl_env`]: the WGSL twin of the environment on a wgpu device, on burn tensors.
 //! - [`device`]: `--device auto|gpu|software|cpu`.
 //! - [`td3`]: the TD3 learner (one per vehicle role).
@@ -39,6 +42,8 @@ pub mod eval;
 pub mod eval_cli;
 pub mod figures;
 pub mod geometry;
+pub mod interrupt;
+pub mod memory;
 pub mod noise;
 pub mod plot;
 pub mod policy;
@@ -46,6 +51,7 @@ pub mod replay;
 pub mod reward;
 pub mod rng;
 pub mod rollout;
+pub mod rundir;
 pub mod scenario;
 pub mod simulate;
 pub mod td3;

@@ -2,7 +2,6 @@
 //! the config file and the defaults happens in `Config::resolve`. Every input error prints one line
 //! and exits with code 2.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -183,14 +182,52 @@ enum ObservationArg {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return usage_error(e),
+    };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(INPUT_ERROR_EXIT as u8)
+            ExitCode::from(e.exit_code() as u8)
         }
     }
+}
+
+/// `--help` and `--version` print as clap writes them; every usage error is one line, as every
+/// other input error is: clap's first line, its tip if any, and where the usage is, exit code 2.
+fn usage_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        let _ = e.print();
+        return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+            ExitCode::from(INPUT_ERROR_EXIT as u8)
+        } else {
+            ExitCode::SUCCESS
+        };
+    }
+    eprintln!("error: {}", one_line_usage(&e.render().to_string()));
+    ExitCode::from(INPUT_ERROR_EXIT as u8)
+}
+
+/// clap's rendered error (`error: …`, a blank line, `tip: …`, `Usage: …`, `For more information,
+/// try '--help'.`) folded into one line.
+fn one_line_usage(rendered: &str) -> String {
+    let mut parts = Vec::new();
+    for line in rendered.lines().map(str::trim).filter(|l| !l.is_empty()) {
+        let line = line.strip_prefix("error: ").unwrap_or(line);
+        if line.starts_with("For more information") {
+            continue;
+        }
+        parts.push(line.to_string());
+    }
+    format!("{} (see `trainer --help`)", parts.join("; "))
 }
 
 fn run(cli: Cli) -> Result<(), InputError> {
@@ -204,9 +241,11 @@ fn run(cli: Cli) -> Result<(), InputError> {
             current,
             out,
         } => {
-            if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
+            if !(dt.is_finite() && (simulate::MIN_DT..=simulate::MAX_DT).contains(&dt)) {
                 return Err(InputError::new(format!(
-                    "--dt: must be in (0, 1] s (got {dt})"
+                    "--dt: must be in [{}, {}] s (got {dt})",
+                    simulate::MIN_DT,
+                    simulate::MAX_DT
                 )));
             }
             let preset = match preset {
@@ -218,16 +257,17 @@ fn run(cli: Cli) -> Result<(), InputError> {
                 .map(simulate::parse_current)
                 .transpose()?
                 .unwrap_or((0.0, 0.0));
-            let schedule = simulate::read_schedule(&actions)?;
-            let traj = simulate::simulate(&simulate::plant_of(preset), &schedule, dt, current);
-            if let Some(path) = traj.iter().find(|(_, s)| s.iter().any(|x| !x.is_finite())) {
-                return Err(InputError::new(format!(
-                    "{}: state became non-finite at t = {} s",
-                    actions.display(),
-                    path.0
-                )));
+            let schedule = simulate::read_schedule(&actions, dt)?;
+            let plant = simulate::plant_of(preset);
+            let origin = actions.display().to_string();
+            match out {
+                None => {
+                    let stdout = std::io::stdout();
+                    let mut w = std::io::BufWriter::new(stdout.lock());
+                    simulate::write(&mut w, &plant, &schedule, dt, current, &origin, "stdout")
+                }
+                Some(path) => simulate::write_file(&path, &plant, &schedule, dt, current, &origin),
             }
-            write_output(out.as_ref(), &traj)
         }
         Command::Rollout {
             config,
@@ -248,6 +288,12 @@ fn run(cli: Cli) -> Result<(), InputError> {
                     ObservationArg::Extended => ObservationKind::Extended,
                 }),
             };
+            if threads > shoal::env::MAX_THREADS {
+                return Err(InputError::new(format!(
+                    "--threads: must be in [0, {}] (0 = one per core; got {threads})",
+                    shoal::env::MAX_THREADS
+                )));
+            }
             let cfg = Config::resolve(config.as_deref(), &overrides)?;
             if let Some(p) = write_config {
                 write_atomic(&p, cfg.to_toml().as_bytes())?;
@@ -266,7 +312,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
             trained_on,
         } => {
             let dev = burn::tensor::Device::flex();
-            let mut p = shoal::policy::load(&run, &dev)?;
+            let mut p = shoal::policy::load_as(&run, &dev, "--run")?;
             if let Some(d) = trained_on {
                 p.meta.device = d;
             }
@@ -341,14 +387,6 @@ fn train(a: TrainArgs) -> Result<(), InputError> {
     }
     cfg.validate()
         .map_err(|(k, m)| InputError::new(format!("flags: key `{k}`: {m}")))?;
-    if let Some(dir) = &a.resume {
-        if !dir.join("checkpoints").join("latest").exists() {
-            return Err(InputError::new(format!(
-                "--resume {}: no checkpoint there (expected checkpoints/latest)",
-                dir.display()
-            )));
-        }
-    }
     let opts = shoal::train::RunOptions {
         device,
         out_root: a.out,
@@ -384,9 +422,10 @@ fn bench(
     if !(secs.is_finite() && secs > 0.0) {
         return Err(InputError::new(format!("--secs: must be > 0 (got {secs})")));
     }
-    if let Some(n) = envs.iter().find(|n| **n == 0 || **n > 16_777_216) {
+    let max = shoal::config::MAX_ENVS as usize;
+    if let Some(n) = envs.iter().find(|n| **n == 0 || **n > max) {
         return Err(InputError::new(format!(
-            "--envs: each batch size must be in [1, 16777216] (got {n})"
+            "--envs: each batch size must be in [1, {max}] (got {n})"
         )));
     }
     let cfg = Config::resolve(config, &Overrides::default())?;
@@ -478,34 +517,6 @@ fn machine() -> String {
         .unwrap_or_else(|| "unknown CPU".into());
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     format!("{cpu}, {cores} cores")
-}
-
-fn write_output(
-    out: Option<&PathBuf>,
-    traj: &[(f32, shoal::vehicle::VehicleState)],
-) -> Result<(), InputError> {
-    match out {
-        None => {
-            let stdout = std::io::stdout();
-            let mut lock = stdout.lock();
-            simulate::write_csv(&mut lock, traj)
-                .and_then(|_| lock.flush())
-                .or_else(|e| {
-                    // A closed pipe (e.g. `| head`) is not an error of ours.
-                    if e.kind() == std::io::ErrorKind::BrokenPipe {
-                        Ok(())
-                    } else {
-                        Err(e)
-                    }
-                })
-        }
-        .map_err(|e| InputError::new(format!("stdout: {e}"))),
-        Some(path) => {
-            let mut buf = Vec::new();
-            simulate::write_csv(&mut buf, traj).expect("writing to memory");
-            write_atomic(path, &buf)
-        }
-    }
 }
 
 /// Writes through a temporary file and a rename, so an existing file is never left half-written.

@@ -78,6 +78,11 @@ pub fn role_dims(cfg: &Config) -> [usize; 3] {
 /// Loads a shipped policy folder (`metadata.toml` + `<role>.safetensors`), a run directory
 /// (`config.toml` + `checkpoints/latest`) or one of its checkpoints (`checkpoints/step_<k>`).
 pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
+    load_as(dir, device, "--policy")
+}
+
+/// [`load`], naming the folder by `flag` (`--policy`, `--run`) in errors.
+pub fn load_as(dir: &Path, device: &Device, flag: &str) -> Result<Policy, InputError> {
     let (meta, files): (PolicyMeta, Vec<PathBuf>) = if dir.join("metadata.toml").exists() {
         let meta = read_meta(dir)?;
         let files = ROLES
@@ -90,10 +95,7 @@ pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
     {
         // A run directory (its latest checkpoint) or one checkpoint `RUN/checkpoints/step_<k>`.
         let (run, ck) = if dir.join("checkpoints").join("latest").exists() {
-            let latest = dir.join("checkpoints").join("latest");
-            let name = std::fs::read_to_string(&latest)
-                .map_err(|e| InputError::new(format!("{}: {e}", latest.display())))?;
-            (dir.to_path_buf(), dir.join("checkpoints").join(name.trim()))
+            (dir.to_path_buf(), crate::rundir::latest_checkpoint(dir)?)
         } else {
             let run = dir
                 .parent()
@@ -123,7 +125,7 @@ pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
         (meta, files)
     } else {
         return Err(InputError::new(format!(
-            "--policy {}: not a policy folder (no metadata.toml), a run directory (no checkpoints/latest) or a checkpoint (no leader/actor.bpk)",
+            "{flag} {}: not a policy folder (no metadata.toml), a run directory (no checkpoints/latest) or a checkpoint (no leader/actor.bpk)",
             dir.display()
         )));
     };

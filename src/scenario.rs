@@ -88,19 +88,71 @@ struct File {
     scenario: Vec<Scenario>,
 }
 
-/// Parses a scenario file's text; `origin` names it in errors.
+/// A scenario with every optional field present: the shape a scenario file is checked against.
+fn schema() -> toml::Table {
+    let example = Scenario {
+        name: "x".into(),
+        description: String::new(),
+        tags: vec!["t".into()],
+        episodes: Some(1),
+        seed: Some(1),
+        leader: Some([0.0; 3]),
+        followers: Some(vec![[0.0; 3]]),
+        target: [0.0; 2],
+        obstacles: vec![[0.0; 3]],
+        current: Some(CurrentSpec {
+            speed: 0.0,
+            direction_deg: 0.0,
+            speed_variation: 0.0,
+            direction_variation_deg: 0.0,
+        }),
+        delay: false,
+        nav_error: false,
+        five_vehicles: false,
+    };
+    let item = toml::Value::try_from(example).expect("a scenario serialises");
+    let mut t = toml::Table::new();
+    t.insert("scenario".into(), toml::Value::Array(vec![item]));
+    t
+}
+
+/// Variable-length lists of a scenario file (everything else of array shape has a fixed length).
+const LISTS: [&str; 4] = [
+    "scenario",
+    "scenario[].tags",
+    "scenario[].followers",
+    "scenario[].obstacles",
+];
+
+/// Parses a scenario file's text; `origin` names it in errors. Every scenario's own fields are
+/// checked here (names, counts, finite numbers, the current); what depends on the configuration
+/// (the arena, the formation) is checked by [`Scenario::config`].
 pub fn parse(text: &str, origin: &str) -> Result<Vec<Scenario>, InputError> {
+    let text = crate::config::strip_bom(text);
+    let value: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| crate::config::toml_error(origin, text, &e))?;
+    crate::config::check_shape(&value, &schema(), origin, &LISTS)?;
     let f: File = toml::from_str(text).map_err(|e| crate::config::toml_error(origin, text, &e))?;
     if f.scenario.is_empty() {
         return Err(InputError::new(format!("{origin}: no [[scenario]] tables")));
     }
     for (i, s) in f.scenario.iter().enumerate() {
+        if s.name.trim().is_empty() {
+            return Err(InputError::new(format!(
+                "{origin}: scenario {} (counting from 0): key `name`: must not be empty",
+                i
+            )));
+        }
         if f.scenario[..i].iter().any(|o| o.name == s.name) {
             return Err(InputError::new(format!(
                 "{origin}: scenario `{}` is defined twice",
                 s.name
             )));
         }
+        s.check_fields().map_err(|(key, msg)| {
+            InputError::new(format!("{origin}: scenario `{}`: key `{key}`: {msg}", s.name))
+        })?;
     }
     Ok(f.scenario)
 }
@@ -141,9 +193,85 @@ pub fn named(name: &str) -> Result<Vec<Scenario>, InputError> {
 }
 
 impl Scenario {
+    /// Checks what the scenario says on its own, before any configuration: `Err((key, message))`
+    /// with the key as the file writes it and values as written.
+    fn check_fields(&self) -> Result<(), (String, String)> {
+        use crate::config::{MAX_EPISODES, range, show};
+        if let Some(e) = self.episodes {
+            range("episodes", e as f64, 1.0, MAX_EPISODES as f64)?;
+        }
+        let finite = |key: String, what: &str, x: f32| {
+            if x.is_finite() {
+                Ok(())
+            } else {
+                Err((key, format!("{what} is not a finite number (got {x})")))
+            }
+        };
+        let pose = |key: String, p: &[f32; 3]| {
+            finite(key.clone(), "x", p[0])?;
+            finite(key.clone(), "y", p[1])?;
+            finite(key, "the heading", p[2])
+        };
+        if let Some(l) = &self.leader {
+            pose("leader".into(), l)?;
+        }
+        for (i, f) in self.followers.iter().flatten().enumerate() {
+            pose(format!("followers[{i}]"), f)?;
+        }
+        finite("target".into(), "x", self.target[0])?;
+        finite("target".into(), "y", self.target[1])?;
+        for (j, o) in self.obstacles.iter().enumerate() {
+            let key = format!("obstacles[{j}]");
+            finite(key.clone(), "x", o[0])?;
+            finite(key.clone(), "y", o[1])?;
+            finite(key.clone(), "the radius", o[2])?;
+            if o[2] <= 0.0 {
+                return Err((key, format!("radius must be > 0 (got {})", o[2])));
+            }
+        }
+        if let Some(c) = &self.current {
+            range("current.speed", c.speed as f64, 0.0, 3.0)?;
+            range("current.speed_variation", c.speed_variation as f64, 0.0, 3.0)?;
+            range("current.direction_deg", c.direction_deg as f64, -360.0, 360.0)?;
+            range(
+                "current.direction_variation_deg",
+                c.direction_variation_deg as f64,
+                0.0,
+                90.0,
+            )?;
+            // The process is bounded to mean ± 2σ (`config`): those bounds must be valid too.
+            let top = c.speed + (2.0 * c.speed_variation).min(c.speed);
+            if top > 3.0 {
+                return Err((
+                    "current.speed_variation".into(),
+                    format!(
+                        "with current.speed = {}, a variation of {} lets the speed reach {} m/s (at most 3)",
+                        show(c.speed as f64),
+                        show(c.speed_variation as f64),
+                        show(top as f64)
+                    ),
+                ));
+            }
+            if c.direction_deg - 2.0 * c.direction_variation_deg < -360.0 {
+                return Err((
+                    "current.direction_variation_deg".into(),
+                    format!(
+                        "current.direction_deg − 2 × this must be at least −360 (got {} and {})",
+                        show(c.direction_deg as f64),
+                        show(c.direction_variation_deg as f64)
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The configuration its episodes run under: `base` with this scenario's obstacles count,
     /// disturbances and formation.
     pub fn config(&self, base: &Config, origin: &str) -> Result<Config, InputError> {
+        self.check_fields().map_err(|(k, m)| {
+            InputError::new(format!("{origin}: scenario `{}`: key `{k}`: {m}", self.name))
+        })?;
         let mut cfg = base.clone();
         if self.five_vehicles {
             cfg.formation = five_vehicle_formation();
@@ -184,9 +312,6 @@ impl Scenario {
                 ),
             ));
         }
-        if self.episodes == Some(0) {
-            return Err(err("episodes", "must be at least 1".into()));
-        }
         let poses = self.poses(&cfg);
         if let Some(f) = &self.followers {
             if f.len() != cfg.num_vehicles() - 1 {
@@ -200,37 +325,84 @@ impl Scenario {
                 ));
             }
         }
-        for (v, s) in poses.iter().enumerate() {
-            let key = if v == 0 {
+        let who = |v: usize| {
+            if v == 0 {
+                "the leader".to_string()
+            } else {
+                format!("follower {v}")
+            }
+        };
+        let key_of = |v: usize| {
+            if v == 0 {
                 "leader".to_string()
             } else {
                 format!("followers[{}]", v - 1)
-            };
-            if !s.iter().all(|x| x.is_finite()) || !inside(s[0], s[1]) {
+            }
+        };
+        for (v, s) in poses.iter().enumerate() {
+            let key = key_of(v);
+            if !s.iter().all(|x| x.is_finite()) {
+                return Err(err(&key, "the start pose is not finite".into()));
+            }
+            if !inside(s[0], s[1]) {
                 return Err(err(
                     &key,
-                    format!("start ({}, {}) is outside the arena", s[0], s[1]),
+                    format!("start ({}, {}) is outside the {size} m arena", s[0], s[1]),
                 ));
             }
+            // Two shells that overlap at the start collide before the first decision.
+            let reach = 2.0 * cfg.env.shell_radius;
+            for (u, o) in poses[..v].iter().enumerate() {
+                let d = ((s[0] - o[0]).powi(2) + (s[1] - o[1]).powi(2)).sqrt();
+                if d < reach {
+                    return Err(err(
+                        &key,
+                        format!(
+                            "{} starts {d} m from {}, on top of it (AUV shells need {reach} m)",
+                            who(v),
+                            who(u)
+                        ),
+                    ));
+                }
+            }
+        }
+        let l = poses[0];
+        let to_target = ((self.target[0] - l[0]).powi(2) + (self.target[1] - l[1]).powi(2)).sqrt();
+        if to_target <= cfg.env.target_radius {
+            return Err(err(
+                "target",
+                format!(
+                    "({}, {}) is within the {} m target radius of the leader's start: the episode would end before it begins",
+                    self.target[0], self.target[1], cfg.env.target_radius
+                ),
+            ));
         }
         for (j, o) in self.obstacles.iter().enumerate() {
             let key = format!("obstacles[{j}]");
-            if !(o.iter().all(|x| x.is_finite()) && o[2] > 0.0) {
-                return Err(err(&key, "radius must be > 0".into()));
+            // Distance from the centre to the arena square: an obstacle wholly outside it can
+            // never be met.
+            let gap_x = (-o[0]).max(o[0] - size).max(0.0);
+            let gap_y = (-o[1]).max(o[1] - size).max(0.0);
+            if (gap_x * gap_x + gap_y * gap_y).sqrt() >= o[2] {
+                return Err(err(
+                    &key,
+                    format!(
+                        "obstacle at ({}, {}) r {} lies wholly outside the {size} m arena",
+                        o[0], o[1], o[2]
+                    ),
+                ));
             }
             for (v, s) in poses.iter().enumerate() {
                 let d = ((s[0] - o[0]).powi(2) + (s[1] - o[1]).powi(2)).sqrt();
                 if d < o[2] + cfg.env.shell_radius {
-                    let who = if v == 0 {
-                        "the leader".to_string()
-                    } else {
-                        format!("follower {v}")
-                    };
                     return Err(err(
                         &key,
                         format!(
-                            "obstacle at ({}, {}) r {} covers the start of {who}",
-                            o[0], o[1], o[2]
+                            "obstacle at ({}, {}) r {} covers the start of {}",
+                            o[0],
+                            o[1],
+                            o[2],
+                            who(v)
                         ),
                     ));
                 }

@@ -521,14 +521,31 @@ impl Td3 {
 
     /// Whether every parameter of the actor and critics is finite.
     pub fn is_finite(&self) -> bool {
-        match &self.engine {
+        self.non_finite_file().is_none()
+    }
+
+    /// The checkpoint file (`actor.bpk`, `critic.bpk`) of the first network with a non-finite
+    /// parameter, if any.
+    pub fn non_finite_file(&self) -> Option<&'static str> {
+        let (actor, critic) = match &self.engine {
             Engine::Burn(p) => {
-                let mut f = Finite(true);
-                p.actor.visit(&mut f);
-                p.critic.visit(&mut f);
-                f.0
+                let mut a = Finite(true);
+                p.actor.visit(&mut a);
+                let mut c = Finite(true);
+                p.critic.visit(&mut c);
+                (a.0, c.0)
             }
-            Engine::Cpu { learner, .. } => learner.nets()[..3].iter().all(|n| n.is_finite()),
+            Engine::Cpu { learner, .. } => {
+                let n = learner.nets();
+                (n[0].is_finite(), n[1].is_finite() && n[2].is_finite())
+            }
+        };
+        if !actor {
+            Some("actor.bpk")
+        } else if !critic {
+            Some("critic.bpk")
+        } else {
+            None
         }
     }
 }

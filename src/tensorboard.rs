@@ -64,6 +64,67 @@ fn event(wall_time: f64, step: i64, body: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> 
     e
 }
 
+/// Splits an event file into its records: `(step, bytes of the whole record)` in file order. A
+/// record whose framing or checksums do not hold (the tail of a killed writer) ends the list.
+pub fn records(bytes: &[u8]) -> Vec<(i64, &[u8])> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    while at + 12 <= bytes.len() {
+        let len_bytes = &bytes[at..at + 8];
+        let len = u64::from_le_bytes(len_bytes.try_into().expect("8 bytes"));
+        let crc = u32::from_le_bytes(bytes[at + 8..at + 12].try_into().expect("4 bytes"));
+        if crc != masked_crc(len_bytes) || len > (bytes.len() - at - 12) as u64 {
+            break;
+        }
+        let len = len as usize;
+        let Some(end) = (at + 12 + len).checked_add(4).filter(|e| *e <= bytes.len()) else {
+            break;
+        };
+        let data = &bytes[at + 12..at + 12 + len];
+        let crc = u32::from_le_bytes(bytes[end - 4..end].try_into().expect("4 bytes"));
+        if crc != masked_crc(data) {
+            break;
+        }
+        out.push((event_step(data).unwrap_or(0), &bytes[at..end]));
+        at = end;
+    }
+    out
+}
+
+/// The `step` (field 2) of an encoded `Event`, if the message parses.
+fn event_step(mut data: &[u8]) -> Option<i64> {
+    fn read_varint(data: &mut &[u8]) -> Option<u64> {
+        let mut v = 0u64;
+        for shift in (0..64).step_by(7) {
+            let (&b, rest) = data.split_first()?;
+            *data = rest;
+            v |= ((b & 0x7f) as u64) << shift;
+            if b & 0x80 == 0 {
+                return Some(v);
+            }
+        }
+        None
+    }
+    while !data.is_empty() {
+        let key = read_varint(&mut data)?;
+        let skip = match key & 7 {
+            0 => {
+                let v = read_varint(&mut data)?;
+                if key >> 3 == 2 {
+                    return Some(v as i64);
+                }
+                0
+            }
+            1 => 8,
+            2 => read_varint(&mut data)? as usize,
+            5 => 4,
+            _ => return None,
+        };
+        data = data.get(skip..)?;
+    }
+    None
+}
+
 /// Appends scalar summaries to one `events.out.tfevents.*` file.
 pub struct EventWriter {
     out: BufWriter<File>,
@@ -75,7 +136,12 @@ impl EventWriter {
         let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap_or_default();
-        let name = format!("events.out.tfevents.{}.shoal", now.as_secs());
+        // The process id keeps a resumed run from overwriting an earlier process's file.
+        let name = format!(
+            "events.out.tfevents.{}.shoal.{}",
+            now.as_secs(),
+            std::process::id()
+        );
         let mut w = EventWriter {
             out: BufWriter::new(File::create(dir.join(name))?),
         };
@@ -172,6 +238,11 @@ mod tests {
             }
         }
         assert_eq!(records, 2);
+        let parsed = super::records(&bytes);
+        assert_eq!(parsed.iter().map(|r| r.0).collect::<Vec<_>>(), vec![0, 7]);
+        assert_eq!(parsed.iter().map(|r| r.1.len()).sum::<usize>(), bytes.len());
+        // A torn last record (a killed writer) is left out, the whole ones kept.
+        assert_eq!(super::records(&bytes[..bytes.len() - 3]).len(), 1);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -8,8 +8,6 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use burn::tensor::{Device, Tensor, TensorData};
@@ -372,6 +370,10 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
     };
     let n = cfg.envs as usize;
     let t = &cfg.train;
+    // Everything this run will hold, before any of it is allocated.
+    let mut needs = crate::memory::training_needs(cfg);
+    needs.push(crate::memory::env_need(cfg, n, "envs"));
+    crate::memory::check(&needs, crate::memory::available(), "config")?;
     let mut env = match &opened {
         Opened::Wgpu(d) => TrainEnv::Wgsl(WgslEnv::new(cfg, n, &d.device, d.max_binding)?),
         Opened::Cpu => TrainEnv::Cpu(BatchedEnv::new(cfg, n, 0)?),
@@ -442,9 +444,25 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         // SAFETY: nothing else reads or writes BURN_DEVICE concurrently.
         unsafe { std::env::set_var("BURN_DEVICE", "flex") };
     }
-    let (run_dir, mut start_step) = match &opts.resume {
-        Some(dir) => (dir.clone(), resume(dir, &mut agents)?),
-        None => (new_run_dir(cfg, &opts.out_root)?, 0),
+    let (run_dir, _lock, mut start_step) = match &opts.resume {
+        Some(dir) => {
+            // One writer per run: a second `--resume` of a running run stops here, before it
+            // touches a file.
+            let lock = crate::rundir::lock(dir)?;
+            let step = resume(dir, &mut agents)?;
+            let dropped = crate::rundir::truncate_logs(dir, step)?;
+            if !opts.quiet && dropped != crate::rundir::Dropped::default() {
+                eprintln!(
+                    "train: resuming at step {step}: dropped {dropped} written after that checkpoint"
+                );
+            }
+            (dir.clone(), lock, step)
+        }
+        None => {
+            let dir = new_run_dir(cfg, &opts.out_root)?;
+            let lock = crate::rundir::lock(&dir)?;
+            (dir, lock, 0)
+        }
     };
     if t.obstacles_from_step > start_step {
         // Curriculum: formation keeping first, obstacles from `obstacles_from_step` on.
@@ -466,12 +484,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         writeln!(csv, "step,{}", names.join(",")).map_err(|e| io(e, &csv_path))?;
     }
     let mut tb = EventWriter::create(&run_dir).map_err(|e| io(e, &run_dir))?;
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // A second registration in one process (tests) fails; the first handler keeps working.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
+    crate::interrupt::install();
     let tty = std::io::stderr().is_terminal();
     let say = |line: &str| {
         if !opts.quiet {
@@ -724,7 +737,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         }
         // checkpoint
         let out_of_time = t.minutes > 0.0 && started.elapsed().as_secs_f64() > 60.0 * t.minutes;
-        interrupted = stop.load(Ordering::SeqCst);
+        interrupted = crate::interrupt::take();
         if step % t.checkpoint_every == 0 || step == t.steps || out_of_time || interrupted {
             checkpoint(&run_dir, step, &agents)?;
         }
@@ -737,7 +750,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         eprintln!();
     }
 
-    // ── final evaluation on the CPU reference ──
+    // ── final evaluation on the CPU reference (Ctrl-C stops it: `interrupted`, non-zero) ──
+    if !opts.quiet && t.eval_episodes > 0 {
+        eprintln!(
+            "train: evaluating the deterministic policy on {} episodes (Ctrl-C stops)",
+            t.eval_episodes
+        );
+    }
     let eval = evaluate(
         cfg,
         &agents,
@@ -865,17 +884,17 @@ fn checkpoint(run_dir: &Path, step: u64, agents: &[Td3]) -> Result<(), InputErro
 
 /// Loads the latest checkpoint of `dir` into `agents`; returns its step.
 fn resume(dir: &Path, agents: &mut [Td3]) -> Result<u64, InputError> {
-    let latest = dir.join("checkpoints").join("latest");
-    let name = std::fs::read_to_string(&latest).map_err(|e| {
-        InputError::new(format!(
-            "{}: no checkpoint to resume from ({e})",
-            latest.display()
-        ))
-    })?;
-    let ck = dir.join("checkpoints").join(name.trim());
+    let ck = crate::rundir::latest_checkpoint(dir)?;
     for (r, a) in agents.iter_mut().enumerate() {
         a.load(&ck.join(ROLES[r]))
             .map_err(|e| InputError::new(format!("--resume: {e}")))?;
+        if let Some(file) = a.non_finite_file() {
+            return Err(InputError::new(format!(
+                "{}: non-finite parameters (the {} agent had diverged when this checkpoint was written); point checkpoints/latest at an earlier step_<k> to resume from it",
+                ck.join(ROLES[r]).join(file).display(),
+                ROLES[r]
+            )));
+        }
     }
     let step_file = ck.join("step");
     let s = std::fs::read_to_string(&step_file)

@@ -141,7 +141,7 @@ fn scenario_files_reject_unknown_keys_and_impossible_scenes() {
         "[[scenario]]\nname = \"a\"\ntarget = [250.0, 450.0]\nobstacle = [[1.0, 2.0, 3.0]]\n",
     );
     let o = trainer(&["eval", "--baseline", "--scenarios", &typo]);
-    assert_input_error(&o, &["typo.toml", "obstacle", "unknown field"]);
+    assert_input_error(&o, &["typo.toml", "obstacle", "unknown key `scenario[0].obstacle`"]);
     let on_start = w(
         "on_start.toml",
         "[[scenario]]\nname = \"blocked\"\ntarget = [250.0, 450.0]\nobstacles = [[250.0, 255.0, 8.0]]\n",

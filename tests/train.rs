@@ -342,7 +342,7 @@ fn same_seed_trains_the_same_policies_although_agents_update_in_parallel() {
 }
 
 #[test]
-fn a_diverged_actor_stops_training_and_evaluation_naming_it_and_keeps_the_checkpoint() {
+fn a_diverged_checkpoint_is_refused_by_resume_and_eval_naming_the_file_and_is_kept() {
     let mut cfg = small_task();
     cfg.envs = 8;
     cfg.train.guide_envs = 0;
@@ -365,9 +365,11 @@ fn a_diverged_actor_stops_training_and_evaluation_naming_it_and_keeps_the_checkp
         resume: Some(first.run_dir.clone()),
         ..opts(&root)
     };
+    // Resuming from it is refused on load, naming the file (it used to train on and blame the
+    // network's divergence at the first step).
     let err = run(&cfg, &resumed).unwrap_err().to_string();
     assert!(
-        err.contains("non-finite action of the leader agent") && err.contains("at step 31"),
+        err.contains("step_30/leader/actor.bpk: non-finite parameters"),
         "{err}"
     );
     assert!(ckpt.join("leader/critic.bpk").exists(), "checkpoint kept");
@@ -388,5 +390,120 @@ fn a_diverged_actor_stops_training_and_evaluation_naming_it_and_keeps_the_checkp
         err.contains("leader/actor.bpk: non-finite parameters (the leader actor diverged"),
         "{err}"
     );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// The steps of every record of every TensorBoard file in `dir`, per file.
+fn event_steps(dir: &Path) -> Vec<(PathBuf, Vec<i64>)> {
+    let mut out: Vec<(PathBuf, Vec<i64>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("events.out.tfevents."))
+        .map(|p| {
+            let bytes = std::fs::read(&p).unwrap();
+            let steps = shoal::tensorboard::records(&bytes).iter().map(|r| r.0).collect();
+            (p, steps)
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn resume_after_a_kill_cuts_the_logs_back_to_the_checkpoint() {
+    let mut cfg = small_task();
+    cfg.envs = 8;
+    cfg.train.guide_envs = 2;
+    cfg.train.steps = 120;
+    cfg.train.learning_starts = 400;
+    cfg.train.log_every = 40;
+    cfg.train.checkpoint_every = 100;
+    cfg.train.eval_episodes = 4;
+    let root = temp_dir("cut");
+    let d = run(&cfg, &opts(&root)).unwrap().run_dir;
+    // As if killed after the row of step 120 but before its checkpoint: latest is step_100, and a
+    // torn half-row follows.
+    std::fs::write(d.join("checkpoints/latest"), "step_100").unwrap();
+    let mut csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
+    csv.push_str("130,12");
+    std::fs::write(d.join("metrics.csv"), csv).unwrap();
+    let before = event_steps(&d);
+    assert!(before[0].1.contains(&120));
+    cfg.train.steps = 180;
+    run(&cfg, &RunOptions { resume: Some(d.clone()), ..opts(&root) }).unwrap();
+    let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
+    let steps: Vec<u64> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    assert_eq!(steps, vec![40, 80, 120, 160, 180], "each step once, in order:\n{csv}");
+    let after = event_steps(&d);
+    assert_eq!(after.len(), 2, "the resumed process writes its own event file");
+    let old = after.iter().find(|(p, _)| *p == before[0].0).unwrap();
+    assert!(old.1.iter().all(|s| *s <= 100), "old file cut at the checkpoint: {:?}", old.1);
+    assert!(old.1.len() < before[0].1.len());
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_second_writer_of_a_run_is_refused_while_the_first_holds_it() {
+    let mut cfg = small_task();
+    cfg.envs = 8;
+    cfg.train.guide_envs = 0;
+    cfg.train.steps = 20;
+    cfg.train.learning_starts = 400;
+    cfg.train.log_every = 10;
+    cfg.train.checkpoint_every = 20;
+    cfg.train.eval_episodes = 2;
+    let root = temp_dir("lock");
+    let d = run(&cfg, &opts(&root)).unwrap().run_dir;
+    let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
+    let held = shoal::rundir::lock(&d).unwrap();
+    cfg.train.steps = 40;
+    let err = run(&cfg, &RunOptions { resume: Some(d.clone()), ..opts(&root) })
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("another trainer process"), "{err}");
+    assert_eq!(std::fs::read_to_string(d.join("metrics.csv")).unwrap(), csv, "nothing touched");
+    drop(held);
+    assert_eq!(run(&cfg, &RunOptions { resume: Some(d.clone()), ..opts(&root) }).unwrap().steps, 40);
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn ctrl_c_during_the_final_evaluation_stops_it_with_interrupted() {
+    let root = temp_dir("sigeval");
+    let cfg_path = root.join("c.toml");
+    std::fs::write(&cfg_path, "envs = 4\n[train]\nsteps = 2\nlearning_starts = 0\nlog_every = 1\neval_episodes = 100000\nreplay_size = 1000\n[train.td3]\nhidden = [16, 16]\nbatch_size = 16\n").unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["train", "--device", "cpu", "--config", cfg_path.to_str().unwrap(), "--out", root.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(stderr).lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let mut seen = Vec::new();
+    loop {
+        let line = rx.recv_timeout(std::time::Duration::from_secs(120)).expect("the evaluation starts");
+        seen.push(line.clone());
+        if line.contains("evaluating the deterministic policy") {
+            break;
+        }
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let t0 = std::time::Instant::now();
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    let status = child.wait().unwrap();
+    let rest: Vec<String> = rx.try_iter().collect();
+    assert!(t0.elapsed().as_secs() < 60, "stopped promptly");
+    assert_eq!(status.code(), Some(130), "{seen:?} {rest:?}");
+    assert!(rest.iter().any(|l| l.contains("interrupted: Ctrl-C during the evaluation")), "{rest:?}");
     let _ = std::fs::remove_dir_all(&root);
 }

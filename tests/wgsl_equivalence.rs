@@ -417,3 +417,59 @@ fn evaluation_on_the_wgsl_environment_matches_the_cpu_reference() {
         assert_eq!(cpu_tr[0].veh[0], gpu_tr[0].veh[0], "{what}");
     }
 }
+
+/// What holds over whole episodes (README, `--device`): the WGSL path equals the CPU reference per
+/// decision, not bit for bit over hundreds of decisions of a chaotic plant, so single episodes
+/// may end differently; the shipped policy's metrics over the same episodes must agree within
+/// their 95 % intervals. `SHOAL_EQUIV_EPISODES` sets the episodes (default 200).
+#[test]
+fn whole_episode_metrics_on_the_wgsl_path_agree_with_the_cpu_reference_within_their_intervals() {
+    use shoal::eval::{Controller, Request, metrics, run};
+    let Some(dev) = test_adapter("whole_episode_metrics_agree_within_their_intervals") else {
+        return;
+    };
+    let episodes = std::env::var("SHOAL_EQUIV_EPISODES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(200);
+    let cpu_dev = burn::tensor::Device::flex();
+    let on_cpu = shoal::policy::load(&shoal::policy::shipped_dir(1), &cpu_dev).unwrap();
+    let on_gpu = shoal::policy::load(&shoal::policy::shipped_dir(1), &dev.device).unwrap();
+    let cfg = on_cpu.meta.config.clone();
+    let go = |wgsl, ctl: &mut Controller| {
+        let req = Request {
+            cfg: &cfg,
+            episodes,
+            seed: 20261212,
+            scenario: None,
+            record: 0,
+            wgsl,
+        };
+        metrics(&run(&req, ctl).unwrap().0, cfg.env.decision_interval)
+    };
+    let a = go(None, &mut Controller::Policy(&on_cpu, cpu_dev.clone()));
+    let b = go(
+        Some((&dev.device, dev.max_binding)),
+        &mut Controller::Policy(&on_gpu, dev.device.clone()),
+    );
+    let overlap = |x: [f64; 2], y: [f64; 2]| x[0] <= y[1] && y[0] <= x[1];
+    for (name, x, y) in [
+        ("success", a.success_rate_ci95, b.success_rate_ci95),
+        ("collision", a.collision_rate_ci95, b.collision_rate_ci95),
+        ("timeout", a.timeout_rate_ci95, b.timeout_rate_ci95),
+        ("left arena", a.left_arena_rate_ci95, b.left_arena_rate_ci95),
+        ("formation distance", a.formation_dist_rmse_m_ci95, b.formation_dist_rmse_m_ci95),
+        ("formation angle", a.formation_angle_rmse_deg_ci95, b.formation_angle_rmse_deg_ci95),
+    ] {
+        assert!(overlap(x, y), "{name}: CPU {x:?} vs WGSL {y:?} over {episodes} episodes");
+    }
+    eprintln!(
+        "{episodes} episodes, CPU vs WGSL: success {:.4} vs {:.4}, distance RMS {:.4} vs {:.4} m, angle RMS {:.3} vs {:.3} deg",
+        a.success_rate,
+        b.success_rate,
+        a.formation_dist_rmse_m,
+        b.formation_dist_rmse_m,
+        a.formation_angle_rmse_deg,
+        b.formation_angle_rmse_deg
+    );
+}
