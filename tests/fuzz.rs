@@ -5,7 +5,7 @@
 //! exactly one non-empty error line; none may panic, allocate more than [`ALLOC_BOUND`] at once, or
 //! take longer than [`TIME_BOUND`].
 //!
-//! `SHOAL_FUZZ_CASES=N` sets the cases per input kind (default 1200, well under a minute in
+//! `SHOAL_FUZZ_CASES=N` sets the cases per input kind (default 3000, a few seconds in
 //! `cargo test --release`); `SHOAL_FUZZ_SEED=S` another seed. Counts go to stdout
 //! (`cargo test --release --test fuzz -- --nocapture`).
 
@@ -112,7 +112,7 @@ fn cases() -> usize {
     std::env::var("SHOAL_FUZZ_CASES")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(1200)
+        .unwrap_or(3000)
 }
 
 fn rng(salt: u64) -> StdRng {
