@@ -6,7 +6,7 @@
 
 use shoal::bench::{cpu, markdown, wgsl};
 use shoal::config::Config;
-use shoal::device::{DeviceChoice, Opened, open};
+use shoal::gpu::device::{DeviceChoice, Opened, open};
 
 fn main() {
     // `cargo bench` passes `--bench`; under `cargo test --benches` do nothing.

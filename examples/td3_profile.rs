@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use burn::tensor::{Device, Distribution, Tensor};
-use shoal::td3::{Batch, Td3, Td3Config, soft_update};
+use shoal::learn::td3::{Batch, Td3, Td3Config, soft_update};
 
 fn main() {
     let device = Device::flex();
@@ -39,7 +39,7 @@ fn main() {
         "act (256 rows): {:.2} ms",
         t.elapsed().as_secs_f64() * 1000.0 / 40.0
     );
-    let m = shoal::td3::Mlp::new(11, 1, [400, 300], &device.clone().autodiff());
+    let m = shoal::learn::td3::Mlp::new(11, 1, [400, 300], &device.clone().autodiff());
     let tm = m.clone();
     let t = Instant::now();
     let mut tm2 = tm;

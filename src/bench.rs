@@ -12,10 +12,10 @@ use burn::tensor::{Tensor, TensorData};
 use serde::Serialize;
 
 use crate::config::Config;
-use crate::device::WgpuDevice;
-use crate::env::{BatchedEnv, random_actions};
+use crate::gpu::device::WgpuDevice;
+use crate::sim::env::{BatchedEnv, random_actions};
 use crate::error::InputError;
-use crate::wgsl_env::WgslEnv;
+use crate::gpu::wgsl_env::WgslEnv;
 
 /// One measurement.
 #[derive(Clone, Debug, Serialize)]
@@ -147,7 +147,7 @@ pub fn markdown(rows: &[BenchRow]) -> String {
 /// observation 9, action 2 — a follower of approach 1) at `batch`, on `device`, with `agents`
 /// learners updating at once, one thread each, as `trainer train` runs the three roles on the CPU
 /// path (`agents = 1`: one learner alone). `burn_engine` forces burn's autodiff learner on the CPU
-/// device too (the comparison for the hand-written CPU update, [`crate::td3_cpu`]). Every update reads its losses back, so each one is
+/// device too (the comparison for the hand-written CPU update, [`crate::learn::td3::cpu`]). Every update reads its losses back, so each one is
 /// synchronised. The row's rate is the updates of all agents per second (its inverse, the wall
 /// time per update, is what three learners cost per update when they share the cores).
 pub fn learner(
@@ -159,7 +159,7 @@ pub fn learner(
     burn_engine: bool,
     min_secs: f64,
 ) -> BenchRow {
-    use crate::td3::{Batch, Td3, Td3Config};
+    use crate::learn::td3::{Batch, Td3, Td3Config};
     let td3 = Td3Config {
         batch_size: batch,
         ..cfg.train.td3.clone()

@@ -10,8 +10,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::InputError;
-use crate::reward::RewardConfig;
-use crate::vehicle::Preset;
+use crate::sim::reward::RewardConfig;
+use crate::sim::vehicle::Preset;
 
 /// `configs/default.toml`, compiled in.
 pub const EMBEDDED_DEFAULT: &str = include_str!("../configs/default.toml");
@@ -142,7 +142,7 @@ pub struct TrainConfig {
     /// the replay holds demonstrations throughout; CPU path only; not in the paper (default: 0)
     pub guide_envs: u32,
     /// The learner's hyper-parameters.
-    pub td3: crate::td3::Td3Config,
+    pub td3: crate::learn::td3::Td3Config,
 }
 
 impl Default for TrainConfig {
@@ -162,7 +162,7 @@ impl Default for TrainConfig {
             eval_episodes: 256,
             obstacles_from_step: 0,
             guide_envs: 0,
-            td3: crate::td3::Td3Config::default(),
+            td3: crate::learn::td3::Td3Config::default(),
         }
     }
 }
@@ -505,7 +505,7 @@ impl Config {
             "env.obstacle_slots",
             e.obstacle_slots as f64,
             1.0,
-            crate::geometry::MAX_SLOTS as f64,
+            crate::sim::geometry::MAX_SLOTS as f64,
         )?;
         range("env.desired_speed", e.desired_speed as f64, 0.1, 3.0)?;
         range("env.start_jitter", e.start_jitter as f64, 0.0, 50.0)?;
@@ -579,7 +579,7 @@ impl Config {
             range(&format!("{k}.start[0]"), fc.start[0] as f64, 0.0, a)?;
             range(&format!("{k}.start[1]"), fc.start[1] as f64, 0.0, a)?;
         }
-        for (name, w) in crate::reward::TERMS.iter().zip(r.weights()) {
+        for (name, w) in crate::sim::reward::TERMS.iter().zip(r.weights()) {
             range(&format!("reward.w_{name}"), w as f64, 0.0, 1e6)?;
         }
         range("reward.d_safe", r.d_safe as f64, 0.0, 100.0)?;

@@ -8,7 +8,7 @@
 
 use crate::config::Config;
 use crate::error::InputError;
-use crate::reward::NUM_TERMS;
+use crate::sim::reward::NUM_TERMS;
 
 /// Environment variable that caps the memory this process may plan for, bytes (for sharing a
 /// machine, and for the tests); without it, what the OS reports as available.
@@ -28,7 +28,7 @@ pub struct Need {
 /// Observation length of each role (leader, left, right) as the learners size them.
 fn role_dims(cfg: &Config) -> [usize; 3] {
     let n = cfg.num_vehicles();
-    let d = |v: usize| crate::env::obs_dim(cfg, v.min(n - 1));
+    let d = |v: usize| crate::sim::env::obs_dim(cfg, v.min(n - 1));
     [d(0), d(1), d(1)]
 }
 
@@ -38,7 +38,7 @@ fn role_dims(cfg: &Config) -> [usize; 3] {
 pub fn env_bytes(cfg: &Config, n: usize) -> f64 {
     let nveh = cfg.num_vehicles() as f64;
     let obs_row: usize = (0..cfg.num_vehicles())
-        .map(|v| crate::env::obs_dim(cfg, v))
+        .map(|v| crate::sim::env::obs_dim(cfg, v))
         .sum();
     let ring = if cfg.delay.enabled {
         (cfg.delay.max / cfg.vehicle.dt).ceil() as f64 + 1.0

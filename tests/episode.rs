@@ -4,8 +4,8 @@
 //! and horizon being enough for a simple heading controller to stabilise yaw and reach every target.
 
 use shoal::config::Config;
-use shoal::env::{BatchedEnv, event, random_actions};
-use shoal::geometry::wrap_pi;
+use shoal::sim::env::{BatchedEnv, event, random_actions};
+use shoal::sim::geometry::wrap_pi;
 
 fn quiet(cfg: &mut Config) {
     cfg.obstacles.count = 0;
@@ -136,7 +136,7 @@ fn reaching_the_target_terminates_with_success() {
 fn same_seed_same_rollout_other_seed_other_rollout_any_thread_count() {
     let mut cfg = Config::default();
     all_on(&mut cfg);
-    let n = 2 * shoal::env::PARALLEL_MIN_ROWS; // large enough that 2 threads really use the pool
+    let n = 2 * shoal::sim::env::PARALLEL_MIN_ROWS; // large enough that 2 threads really use the pool
     let run = |cfg: &Config, threads: usize| {
         let mut env = BatchedEnv::new(cfg, n, threads).unwrap();
         let mut actions = vec![0.0; n * 6];

@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 
 use burn::tensor::{Device, Tensor, TensorData};
 use shoal::config::Config;
-use shoal::env::event;
+use shoal::sim::env::event;
 use shoal::eval::{Controller, EpisodeRecord, Request, metrics, run, wilson};
-use shoal::policy::{Policy, PolicyMeta, export, load, role_dims};
-use shoal::scenario::{self, Scenario};
-use shoal::td3::{Mlp, Td3Config};
+use shoal::learn::policy::{Policy, PolicyMeta, export, load, role_dims};
+use shoal::eval::scenario::{self, Scenario};
+use shoal::learn::td3::{Mlp, Td3Config};
 
 mod common;
 use common::{assert_input_error, stderr, trainer};
@@ -328,7 +328,7 @@ fn check_png(bytes: &[u8]) -> Vec<u8> {
         let len = u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap()) as usize;
         let body = &bytes[i + 4..i + 8 + len];
         let crc = u32::from_be_bytes(bytes[i + 8 + len..i + 12 + len].try_into().unwrap());
-        assert_eq!(shoal::plot::crc32(body), crc, "chunk CRC");
+        assert_eq!(shoal::report::plot::crc32(body), crc, "chunk CRC");
         if &body[..4] == b"IDAT" {
             idat.extend_from_slice(&body[4..]);
         }
@@ -384,7 +384,7 @@ fn scenario_poses_every_row_and_keeps_its_obstacles() {
         ..scenario::named("free_q1").unwrap()[0].clone()
     };
     let scfg = s.config(&cfg, "test").unwrap();
-    let mut env = shoal::env::BatchedEnv::new(&scfg, 3, 1).unwrap();
+    let mut env = shoal::sim::env::BatchedEnv::new(&scfg, 3, 1).unwrap();
     s.apply(&mut env);
     for row in env.rows() {
         assert_eq!(row.veh[0][..3], [100.0, 100.0, 0.0]);
@@ -489,7 +489,7 @@ fn the_shipped_policies_load_and_fly_the_formation() {
 }
 
 fn shipped_policy_flies(approach: u8, bar: f64) {
-    let dir = shoal::policy::shipped_dir(approach);
+    let dir = shoal::learn::policy::shipped_dir(approach);
     let device = Device::flex();
     let p = load(&dir, &device).unwrap();
     assert_eq!(p.meta.config.approach, approach);
@@ -541,7 +541,7 @@ fn shipped_recipes_are_the_configs_the_shipped_policies_were_trained_with() {
     for a in [1, 2] {
         let recipe =
             Config::from_file(&root.join(format!("configs/shipped_approach{a}.toml"))).unwrap();
-        let mut trained = shoal::policy::read_meta(&root.join(format!("policies/approach{a}")))
+        let mut trained = shoal::learn::policy::read_meta(&root.join(format!("policies/approach{a}")))
             .unwrap()
             .config;
         // What the command line sets, and approach 1's second stage (trained with current).

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use shoal::config::Config;
-use shoal::env::BatchedEnv;
+use shoal::sim::env::BatchedEnv;
 
 /// The largest single allocation a case may make.
 const ALLOC_BOUND: usize = 512 << 20;
@@ -385,7 +385,7 @@ fn mutated_scenario_files_validate_or_give_one_error_line() {
     for _ in 0..cases() {
         let text = mutated_toml(&seed_texts, &mut r);
         tally.run(&text, || {
-            let list = shoal::scenario::parse(&text, "fuzz.toml").map_err(|e| e.to_string())?;
+            let list = shoal::eval::scenario::parse(&text, "fuzz.toml").map_err(|e| e.to_string())?;
             // Pose and step the first few the way `trainer eval` does.
             for s in list.iter().take(3) {
                 let cfg = s.config(&base, "fuzz.toml").map_err(|e| e.to_string())?;
@@ -403,7 +403,7 @@ fn mutated_scenario_files_validate_or_give_one_error_line() {
 
 #[test]
 fn mutated_simulate_schedules_validate_or_give_one_error_line() {
-    let plant = shoal::simulate::plant_of(shoal::vehicle::Preset::Paper);
+    let plant = shoal::sim::simulate::plant_of(shoal::sim::vehicle::Preset::Paper);
     let rows = [
         "t_end,x_prop,rudder_deg",
         "10,3.64,0",
@@ -455,21 +455,21 @@ fn mutated_simulate_schedules_validate_or_give_one_error_line() {
         tally.run(&input, || {
             // The CLI's own bound on --dt, then the parser, then a bounded integration.
             if !(dt.is_finite()
-                && (shoal::simulate::MIN_DT..=shoal::simulate::MAX_DT).contains(&dt))
+                && (shoal::sim::simulate::MIN_DT..=shoal::sim::simulate::MAX_DT).contains(&dt))
             {
-                return Err(format!("--dt: must be in [{}, {}] s (got {dt})", shoal::simulate::MIN_DT, shoal::simulate::MAX_DT));
+                return Err(format!("--dt: must be in [{}, {}] s (got {dt})", shoal::sim::simulate::MIN_DT, shoal::sim::simulate::MAX_DT));
             }
-            let sched = shoal::simulate::parse_schedule(&text, "fuzz.csv", dt).map_err(|e| e.to_string())?;
+            let sched = shoal::sim::simulate::parse_schedule(&text, "fuzz.csv", dt).map_err(|e| e.to_string())?;
             let t_end = sched.last().unwrap().t_end as f64;
             let steps = (t_end / dt as f64).round();
-            assert!(steps <= shoal::simulate::MAX_STEPS as f64, "the step bound holds");
+            assert!(steps <= shoal::sim::simulate::MAX_STEPS as f64, "the step bound holds");
             // Stream at most 20 000 rows into a sink (a real run streams to a file).
             let mut sink = Vec::new();
             let short: Vec<_> = sched
                 .iter()
-                .map(|s| shoal::simulate::Segment { t_end: s.t_end.min(2000.0 * dt), ..*s })
+                .map(|s| shoal::sim::simulate::Segment { t_end: s.t_end.min(2000.0 * dt), ..*s })
                 .collect();
-            shoal::simulate::write(&mut sink, &plant, &short, dt, (0.1, 1.0), "fuzz.csv", "sink")
+            shoal::sim::simulate::write(&mut sink, &plant, &short, dt, (0.1, 1.0), "fuzz.csv", "sink")
                 .map_err(|e| e.to_string())
         });
     }

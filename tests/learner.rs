@@ -5,8 +5,8 @@
 //! replay ring wraps and samples what was stored.
 
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
-use shoal::replay::Replay;
-use shoal::td3::{Batch, Td3, Td3Config};
+use shoal::learn::replay::Replay;
+use shoal::learn::td3::{Batch, Td3, Td3Config};
 
 fn bandit_batch(n: usize, policy: Option<&Td3>, noise: f32, device: &Device) -> (Batch, f32) {
     let s = Tensor::<2>::random([n, 2], Distribution::Uniform(-1.0, 1.0), device);
@@ -81,7 +81,7 @@ fn replay_wraps_around_and_samples_stored_rows() {
     }
     assert_eq!(r.len(), 5);
     // Rows 0..8 went into a ring of 5 in order, so it holds the last five: 4, 5, 6, 7, 8.
-    let s = r.sample(200, shoal::rng::Key::new(0, 0, 0));
+    let s = r.sample(200, shoal::sim::rng::Key::new(0, 0, 0));
     let got = s.obs.into_data().as_slice::<f32>().unwrap().to_vec();
     let mut seen: Vec<i32> = got.iter().map(|x| *x as i32).collect();
     seen.sort();
@@ -171,7 +171,7 @@ fn behaviour_cloning_term_pulls_the_actor_to_demonstrated_actions() {
     );
 }
 
-/// The CPU path's hand-written update (`shoal::td3_cpu`) against burn's autodiff learner, the
+/// The CPU path's hand-written update (`shoal::learn::td3::cpu`) against burn's autodiff learner, the
 /// oracle: from the same weights and on the same batches, eight updates (four actor and target
 /// updates) give the same losses and the same networks, with and without the behaviour-cloning
 /// term. A wrong gradient, Adam step or schedule moves the parameters by ~1e-3 or more after one
@@ -204,8 +204,8 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             let col = |c: usize, salt: u32| {
                 let v: Vec<f32> = (0..(n * c) as u32)
                     .map(|i| {
-                        let k = shoal::rng::Key::new(u, salt, i);
-                        shoal::rng::normal(k, shoal::rng::Stream::Learner, 0).clamp(-1.0, 1.0)
+                        let k = shoal::sim::rng::Key::new(u, salt, i);
+                        shoal::sim::rng::normal(k, shoal::sim::rng::Stream::Learner, 0).clamp(-1.0, 1.0)
                     })
                     .collect();
                 Tensor::<2>::from_data(TensorData::new(v, [n, c]), &device)

@@ -6,8 +6,8 @@
 
 use std::f32::consts::PI;
 
-use shoal::simulate::{Segment, plant_of, simulate};
-use shoal::vehicle::{Plant, Preset, VehicleState, rk4_step};
+use shoal::sim::simulate::{Segment, plant_of, simulate};
+use shoal::sim::vehicle::{Plant, Preset, VehicleState, rk4_step};
 
 fn run(
     plant: &Plant,

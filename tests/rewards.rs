@@ -5,8 +5,8 @@
 use std::f32::consts::PI;
 
 use shoal::config::Config;
-use shoal::env::BatchedEnv;
-use shoal::reward::{NUM_TERMS, term};
+use shoal::sim::env::BatchedEnv;
+use shoal::sim::reward::{NUM_TERMS, term};
 
 /// f32 trig/sqrt on ~250 m coordinates, and the 0.75 m the formation moves during the step.
 const TOL: f32 = 2e-3;

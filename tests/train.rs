@@ -8,7 +8,7 @@ use std::process::Command;
 
 use burn::tensor::Device;
 use shoal::config::Config;
-use shoal::device::DeviceChoice;
+use shoal::gpu::device::DeviceChoice;
 use shoal::eval::evaluate;
 use shoal::train::{RunOptions, new_learners, run};
 
@@ -66,7 +66,7 @@ fn opts(root: &Path) -> RunOptions {
 fn short_training_improves_the_leaders_and_followers_returns() {
     let cfg = small_task();
     let device = Device::flex();
-    let p = shoal::env::EnvParams::new(&cfg).unwrap();
+    let p = shoal::sim::env::EnvParams::new(&cfg).unwrap();
     let fresh = new_learners(&cfg, &[p.obs_dim[0], p.obs_dim[1], p.obs_dim[1]], &device);
     // The same evaluation episodes as the run's final evaluation (deterministic policies, no
     // baseline: every vehicle is flown by its learned actor).
@@ -247,7 +247,7 @@ fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
 
 #[test]
 fn training_on_the_software_adapter_keeps_env_replay_and_learners_on_the_device() {
-    let Some(_) = shoal::device::test_adapter("training_on_the_software_adapter") else {
+    let Some(_) = shoal::gpu::device::test_adapter("training_on_the_software_adapter") else {
         return;
     };
     let mut cfg = small_task();
@@ -401,7 +401,7 @@ fn event_steps(dir: &Path) -> Vec<(PathBuf, Vec<i64>)> {
         .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("events.out.tfevents."))
         .map(|p| {
             let bytes = std::fs::read(&p).unwrap();
-            let steps = shoal::tensorboard::records(&bytes).iter().map(|r| r.0).collect();
+            let steps = shoal::runlog::tensorboard::records(&bytes).iter().map(|r| r.0).collect();
             (p, steps)
         })
         .collect();
@@ -455,7 +455,7 @@ fn a_second_writer_of_a_run_is_refused_while_the_first_holds_it() {
     let root = temp_dir("lock");
     let d = run(&cfg, &opts(&root)).unwrap().run_dir;
     let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
-    let held = shoal::rundir::lock(&d).unwrap();
+    let held = shoal::runlog::rundir::lock(&d).unwrap();
     cfg.train.steps = 40;
     let err = run(&cfg, &RunOptions { resume: Some(d.clone()), ..opts(&root) })
         .unwrap_err()

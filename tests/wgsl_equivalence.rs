@@ -9,10 +9,10 @@
 //! navigation error on, for both approaches and both observation variants.
 
 use shoal::config::{Config, ObservationKind};
-use shoal::device::test_adapter;
-use shoal::env::{BatchedEnv, RowState, StepOutput, random_actions};
-use shoal::rng::{Key, Stream, draw_u32, normal, uniform_range, uniform01};
-use shoal::wgsl_env::{WgslEnv, probe_draws};
+use shoal::gpu::device::test_adapter;
+use shoal::sim::env::{BatchedEnv, RowState, StepOutput, random_actions};
+use shoal::sim::rng::{Key, Stream, draw_u32, normal, uniform_range, uniform01};
+use shoal::gpu::wgsl_env::{WgslEnv, probe_draws};
 
 /// Tolerances, from what the differences are made of. WGSL `sin`, `cos`, `atan2`, `log`, `exp`
 /// are not correctly rounded (lavapipe's are within a few ULP) and the shader compiler may fuse
@@ -286,7 +286,7 @@ fn batch_past_the_storage_binding_limit_is_refused_with_what_to_change() {
         return;
     };
     let cfg = config(1, ObservationKind::Paper);
-    let stride = shoal::wgsl_env::Layout::new(&shoal::env::EnvParams::new(&cfg).unwrap()).stride;
+    let stride = shoal::gpu::wgsl_env::Layout::new(&shoal::sim::env::EnvParams::new(&cfg).unwrap()).stride;
     let too_many = (dev.max_binding / (4 * stride as u64)) as usize + 1;
     let err = WgslEnv::new(&cfg, too_many, &dev.device, dev.max_binding)
         .err()
@@ -327,7 +327,7 @@ fn trainer_bench_prints_one_json_object_with_both_backends() {
 
 #[test]
 fn ou_noise_on_the_device_equals_the_host_process() {
-    use shoal::noise::{OuDevice, OuNoise};
+    use shoal::learn::noise::{OuDevice, OuNoise};
     let Some(dev) = test_adapter("ou_noise_on_the_device_equals_the_host_process") else {
         return;
     };
@@ -380,7 +380,7 @@ fn evaluation_on_the_wgsl_environment_matches_the_cpu_reference() {
     cfg.current.enabled = true;
     cfg.delay.enabled = true;
     cfg.nav_error.enabled = true;
-    let s = shoal::scenario::named("obstacles_1").unwrap().remove(0);
+    let s = shoal::eval::scenario::named("obstacles_1").unwrap().remove(0);
     for scenario in [None, Some(&s)] {
         let go = |wgsl| {
             let req = Request {
@@ -433,8 +433,8 @@ fn whole_episode_metrics_on_the_wgsl_path_agree_with_the_cpu_reference_within_th
         .and_then(|s| s.parse().ok())
         .unwrap_or(200);
     let cpu_dev = burn::tensor::Device::flex();
-    let on_cpu = shoal::policy::load(&shoal::policy::shipped_dir(1), &cpu_dev).unwrap();
-    let on_gpu = shoal::policy::load(&shoal::policy::shipped_dir(1), &dev.device).unwrap();
+    let on_cpu = shoal::learn::policy::load(&shoal::learn::policy::shipped_dir(1), &cpu_dev).unwrap();
+    let on_gpu = shoal::learn::policy::load(&shoal::learn::policy::shipped_dir(1), &dev.device).unwrap();
     let cfg = on_cpu.meta.config.clone();
     let go = |wgsl, ctl: &mut Controller| {
         let req = Request {

@@ -2,7 +2,7 @@
 //! has exactly the fields, order and size of the host's `GpuParams`, so the uploaded bytes mean
 //! the same on both sides.
 
-use shoal::wgsl_env::{GPU_PARAMS_BYTES, Kernel, WORKGROUP, render};
+use shoal::gpu::wgsl_env::{GPU_PARAMS_BYTES, Kernel, WORKGROUP, render};
 
 fn module(kernel: Kernel) -> naga::Module {
     let text = render(kernel, WORKGROUP);
@@ -46,7 +46,7 @@ fn wgsl_params_match_gpu_params_field_for_field() {
     };
     let wgsl: Vec<String> = members.iter().map(|mb| mb.name.clone().unwrap()).collect();
     // The host struct's field names, in order, read from its source.
-    let src = include_str!("../src/wgsl_env.rs");
+    let src = include_str!("../src/gpu/wgsl_env.rs");
     let body = src
         .split("pub struct GpuParams {")
         .nth(1)

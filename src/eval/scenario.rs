@@ -8,14 +8,14 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Config, FormationConfig};
-use crate::env::BatchedEnv;
+use crate::sim::env::BatchedEnv;
 use crate::error::InputError;
-use crate::geometry::wrap_pi;
+use crate::sim::geometry::wrap_pi;
 
 /// The embedded registry.
-pub const REGISTRY: &str = include_str!("../scenarios/paper.toml");
+pub const REGISTRY: &str = include_str!("../../scenarios/paper.toml");
 /// The five-vehicle formation a scenario can ask for (`five_vehicles = true`).
-const FIVE_VEHICLES: &str = include_str!("../configs/five_vehicles.toml");
+const FIVE_VEHICLES: &str = include_str!("../../configs/five_vehicles.toml");
 
 /// The five-vehicle tree of `configs/five_vehicles.toml` (F1 leads F3, F2 leads F4).
 pub fn five_vehicle_formation() -> FormationConfig {

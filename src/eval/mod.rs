@@ -18,20 +18,23 @@
 //! - intervals: Wilson score intervals for rates; normal intervals for means; a percentile bootstrap
 //!   over episodes (1 000 resamples, fixed seed) for the RMS errors.
 
+pub mod baseline;
+pub mod scenario;
+
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
-use crate::baseline::Baseline;
+use crate::eval::baseline::Baseline;
 use crate::config::Config;
-use crate::env::{BatchedEnv, EnvParams, RowState, StepOutput, event, own_measurement};
+use crate::sim::env::{BatchedEnv, EnvParams, RowState, StepOutput, event, own_measurement};
 use crate::error::InputError;
-use crate::geometry::{formation_geometry, wrap_pi};
-use crate::policy::Policy;
-use crate::scenario::Scenario;
-use crate::td3::Td3;
+use crate::sim::geometry::{formation_geometry, wrap_pi};
+use crate::learn::policy::Policy;
+use crate::eval::scenario::Scenario;
+use crate::learn::td3::Td3;
 use crate::train::{ROLES, act_roles, role_of};
-use crate::wgsl_env::WgslEnv;
+use crate::gpu::wgsl_env::WgslEnv;
 
 /// Seconds after an episode's start from which formation errors count.
 pub const FORM_UP_S: f32 = 60.0;

@@ -9,7 +9,7 @@ use std::io::Write;
 use std::path::Path;
 
 use crate::error::InputError;
-use crate::vehicle::{ActuatorLimits, Plant, Preset, VehicleState, rk4_step};
+use crate::sim::vehicle::{ActuatorLimits, Plant, Preset, VehicleState, rk4_step};
 
 /// One segment of the input schedule.
 #[derive(Clone, Copy, Debug, PartialEq)]

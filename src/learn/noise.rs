@@ -12,8 +12,8 @@ use burn::backend::wgpu::{CubeDim, CubeTensor, SourceKernel};
 use burn::cubecl::{CubeCount, server::KernelArguments};
 use burn::tensor::{DType, Device, Shape, Tensor, TensorData};
 
-use crate::rng::{Key, Stream, normal};
-use crate::wgsl_env::{EnvKernel, Kernel, bytes_tensor, primitive};
+use crate::sim::rng::{Key, Stream, normal};
+use crate::gpu::wgsl_env::{EnvKernel, Kernel, bytes_tensor, primitive};
 
 /// One OU update. Twin: `ou_step`.
 #[inline]
@@ -172,7 +172,7 @@ impl OuDevice {
 
     /// The current noise, copied to the host.
     pub fn read_state(&self) -> Vec<f32> {
-        crate::wgsl_env::host(&Tensor::<1>::from_primitive::<Wgpu>(self.state.clone()))
+        crate::gpu::wgsl_env::host(&Tensor::<1>::from_primitive::<Wgpu>(self.state.clone()))
     }
 }
 

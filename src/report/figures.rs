@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::InputError;
 use crate::eval::Trace;
-use crate::plot::{Circle, Figure, Marker, Panel, Series, save};
+use crate::report::plot::{Circle, Figure, Marker, Panel, Series, save};
 
 /// Vehicle names in the figures: L, F1, F2, ...
 pub fn vehicle_name(v: usize) -> String {

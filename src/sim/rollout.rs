@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use crate::config::Config;
-use crate::env::{BatchedEnv, event, random_actions};
+use crate::sim::env::{BatchedEnv, event, random_actions};
 use crate::error::InputError;
 
 /// What a rollout measured.

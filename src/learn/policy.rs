@@ -12,10 +12,10 @@ use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
-use crate::env::obs_dim;
+use crate::sim::env::obs_dim;
 use crate::error::InputError;
-use crate::figures::read_metrics;
-use crate::td3::Mlp;
+use crate::report::figures::read_metrics;
+use crate::learn::td3::Mlp;
 use crate::train::{ROLES, role_of};
 
 /// What `metadata.toml` records about a shipped policy.
@@ -95,7 +95,7 @@ pub fn load_as(dir: &Path, device: &Device, flag: &str) -> Result<Policy, InputE
     {
         // A run directory (its latest checkpoint) or one checkpoint `RUN/checkpoints/step_<k>`.
         let (run, ck) = if dir.join("checkpoints").join("latest").exists() {
-            (dir.to_path_buf(), crate::rundir::latest_checkpoint(dir)?)
+            (dir.to_path_buf(), crate::runlog::rundir::latest_checkpoint(dir)?)
         } else {
             let run = dir
                 .parent()

@@ -13,16 +13,16 @@ use std::time::Instant;
 use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::config::{Config, Side};
-use crate::device::{DeviceChoice, Opened, open};
-use crate::env::{BatchedEnv, EnvParams, event};
+use crate::gpu::device::{DeviceChoice, Opened, open};
+use crate::sim::env::{BatchedEnv, EnvParams, event};
 use crate::error::InputError;
 use crate::eval::{EvalMetrics, evaluate};
-use crate::noise::{OuDevice, OuNoise};
-use crate::replay::Replay;
-use crate::reward::{NUM_TERMS, TERMS};
-use crate::td3::{Batch, Td3, UpdateStats};
-use crate::tensorboard::EventWriter;
-use crate::wgsl_env::{WgslEnv, host};
+use crate::learn::noise::{OuDevice, OuNoise};
+use crate::learn::replay::Replay;
+use crate::sim::reward::{NUM_TERMS, TERMS};
+use crate::learn::td3::{Batch, Td3, UpdateStats};
+use crate::runlog::tensorboard::EventWriter;
+use crate::gpu::wgsl_env::{WgslEnv, host};
 
 /// The three learner roles, in agent order.
 pub const ROLES: [&str; 3] = ["leader", "left", "right"];
@@ -385,7 +385,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
             "train.guide_envs: demonstrations need the CPU path (--device cpu)",
         ));
     }
-    let mut guide = (t.guide_envs > 0).then(|| crate::baseline::Baseline::new(n, nveh));
+    let mut guide = (t.guide_envs > 0).then(|| crate::eval::baseline::Baseline::new(n, nveh));
     // The replay's demonstration flags of one step's rows (constant: the first `guide_envs`).
     let demo_col = (t.guide_envs > 0).then(|| {
         let g = t.guide_envs as usize;
@@ -448,10 +448,10 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         Some(dir) => {
             // One writer per run: a second `--resume` of a running run stops here, before it
             // touches a file.
-            let lock = crate::rundir::lock(dir)?;
+            let lock = crate::runlog::rundir::lock(dir)?;
             let step = resume(dir, &mut agents)?;
-            let dropped = crate::rundir::truncate_logs(dir, step)?;
-            if !opts.quiet && dropped != crate::rundir::Dropped::default() {
+            let dropped = crate::runlog::rundir::truncate_logs(dir, step)?;
+            if !opts.quiet && dropped != crate::runlog::rundir::Dropped::default() {
                 eprintln!(
                     "train: resuming at step {step}: dropped {dropped} written after that checkpoint"
                 );
@@ -460,7 +460,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         }
         None => {
             let dir = new_run_dir(cfg, &opts.out_root)?;
-            let lock = crate::rundir::lock(&dir)?;
+            let lock = crate::runlog::rundir::lock(&dir)?;
             (dir, lock, 0)
         }
     };
@@ -528,7 +528,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
             // From the counter generator, not the device's: the run stays reproducible even when
             // something else in the process draws from the device generator meanwhile.
             let mut a = vec![0.0f32; n * nveh * 2];
-            crate::env::random_actions(cfg.seed, step as u32, n, nveh, &mut a);
+            crate::sim::env::random_actions(cfg.seed, step as u32, n, nveh, &mut a);
             tensor2(a, n, nveh * 2, &device)
         } else {
             let policy = act_all(&agents, cfg, &p, &obs);
@@ -554,7 +554,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
             // A diverged actor puts NaN into the physics: when the step fails, say which network
             // it was, not only which environment went non-finite (read back only on failure).
             Err(e) => {
-                let host = crate::wgsl_env::host(&actions.reshape([-1]));
+                let host = crate::gpu::wgsl_env::host(&actions.reshape([-1]));
                 let Some(k) = host.iter().position(|x| !x.is_finite()) else {
                     return Err(e);
                 };
@@ -884,7 +884,7 @@ fn checkpoint(run_dir: &Path, step: u64, agents: &[Td3]) -> Result<(), InputErro
 
 /// Loads the latest checkpoint of `dir` into `agents`; returns its step.
 fn resume(dir: &Path, agents: &mut [Td3]) -> Result<u64, InputError> {
-    let ck = crate::rundir::latest_checkpoint(dir)?;
+    let ck = crate::runlog::rundir::latest_checkpoint(dir)?;
     for (r, a) in agents.iter_mut().enumerate() {
         a.load(&ck.join(ROLES[r]))
             .map_err(|e| InputError::new(format!("--resume: {e}")))?;

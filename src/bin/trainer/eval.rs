@@ -7,13 +7,13 @@ use std::path::PathBuf;
 
 use burn::tensor::Device;
 
-use crate::config::Config;
-use crate::device::{DeviceChoice, Opened, open};
-use crate::error::InputError;
-use crate::eval::{Controller, EvalMetrics, Request, Trace, metrics, run};
-use crate::figures::write_scenario;
-use crate::policy::{Policy, load, read_meta, shipped_dir};
-use crate::scenario::{self, Scenario};
+use shoal::config::Config;
+use shoal::gpu::device::{DeviceChoice, Opened, open};
+use shoal::error::InputError;
+use shoal::eval::{Controller, EvalMetrics, Request, Trace, metrics, run};
+use shoal::report::figures::write_scenario;
+use shoal::learn::policy::{Policy, load, read_meta, shipped_dir};
+use shoal::eval::scenario::{self, Scenario};
 
 /// Flags of `trainer eval` (parsed by clap in `main.rs`).
 #[derive(Clone, Debug, clap::Args)]

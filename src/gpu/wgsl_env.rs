@@ -1,4 +1,4 @@
-//! The batched environment on a wgpu device: the WGSL twin of [`crate::env`], with state,
+//! The batched environment on a wgpu device: the WGSL twin of [`crate::sim::env`], with state,
 //! observations, rewards and flags in burn tensors, and the kernels launched through burn's compute
 //! client so learners on the same device read transitions with no host copy.
 //!
@@ -18,24 +18,24 @@ use burn::tensor::{DType, Device, Shape, Tensor, TensorData};
 use bytemuck::{Pod, Zeroable};
 
 use crate::config::{Config, MAX_VEHICLES, ObservationKind};
-use crate::env::{EnvParams, RowState, StepOutput};
+use crate::sim::env::{EnvParams, RowState, StepOutput};
 use crate::error::InputError;
-use crate::reward::NUM_TERMS;
-use crate::vehicle::Coefficients;
+use crate::sim::reward::NUM_TERMS;
+use crate::sim::vehicle::Coefficients;
 
 /// `shaders/params.wgsl`.
-pub const PARAMS_WGSL: &str = include_str!("../shaders/params.wgsl");
+pub const PARAMS_WGSL: &str = include_str!("shaders/params.wgsl");
 /// `shaders/rng.wgsl`.
-pub const RNG_WGSL: &str = include_str!("../shaders/rng.wgsl");
+pub const RNG_WGSL: &str = include_str!("shaders/rng.wgsl");
 /// `shaders/common.wgsl`.
-pub const COMMON_WGSL: &str = include_str!("../shaders/common.wgsl");
+pub const COMMON_WGSL: &str = include_str!("shaders/common.wgsl");
 /// `shaders/env.wgsl`.
-pub const ENV_WGSL: &str = include_str!("../shaders/env.wgsl");
+pub const ENV_WGSL: &str = include_str!("shaders/env.wgsl");
 
 /// `shaders/ou_noise.wgsl`.
-pub const OU_WGSL: &str = include_str!("../shaders/ou_noise.wgsl");
+pub const OU_WGSL: &str = include_str!("shaders/ou_noise.wgsl");
 /// `shaders/probe.wgsl` (test kernel: raw generator draws).
-pub const PROBE_WGSL: &str = include_str!("../shaders/probe.wgsl");
+pub const PROBE_WGSL: &str = include_str!("shaders/probe.wgsl");
 
 /// Invocations per workgroup (≤ 256 for portability, see DESIGN.md).
 pub const WORKGROUP: u32 = 64;
@@ -49,7 +49,7 @@ pub enum Kernel {
     Step,
     /// Test kernel: generator draws for a list of keys (`probe_draws`).
     Probe,
-    /// Ornstein–Uhlenbeck exploration noise on actions (`crate::noise::OuDevice`).
+    /// Ornstein–Uhlenbeck exploration noise on actions (`crate::learn::noise::OuDevice`).
     OuNoise,
 }
 
@@ -291,7 +291,7 @@ impl GpuParams {
         g.r_det = cfg.env.detection_range;
         g.v_desired = cfg.env.desired_speed;
         g.jitter = cfg.env.start_jitter;
-        g.start_heading = crate::geometry::wrap_pi(cfg.formation.start_heading_deg.to_radians());
+        g.start_heading = crate::sim::geometry::wrap_pi(cfg.formation.start_heading_deg.to_radians());
         g.obst_rmin = cfg.obstacles.radius_min;
         g.obst_rmax = cfg.obstacles.radius_max;
         g.path_lateral = cfg.obstacles.path_lateral;

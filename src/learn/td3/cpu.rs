@@ -1,5 +1,5 @@
 //! The CPU path's TD3 update, written out by hand: the same algorithm as the burn learner in
-//! [`crate::td3`] (same networks, losses, Adam, target smoothing and Polyak averaging), on plain
+//! [`crate::learn::td3`] (same networks, losses, Adam, target smoothing and Polyak averaging), on plain
 //! `f32` buffers with the `gemm` crate's matrix products.
 //!
 //! Why it exists: on burn `flex` one update at batch 256 cost 9–13 ms, about 75 % of it in matrix
@@ -15,8 +15,8 @@
 //! `l3.bias` — so they move to and from the burn modules (for acting, evaluation and checkpoints)
 //! by position.
 
-use crate::rng::{Key, Stream, normal};
-use crate::td3::Td3Config;
+use crate::sim::rng::{Key, Stream, normal};
+use crate::learn::td3::Td3Config;
 
 /// One fully connected ReLU network's parameters (see the module docs for the layout).
 #[derive(Clone, Debug, PartialEq)]
@@ -469,7 +469,7 @@ fn concat(out: &mut Vec<f32>, obs: &[f32], act: &[f32], rows: usize) {
     }
 }
 
-/// What [`Learner::update`] reports (see [`crate::td3::UpdateStats`]).
+/// What [`Learner::update`] reports (see [`crate::learn::td3::UpdateStats`]).
 pub struct Stats {
     /// Mean of the two critics' squared TD errors.
     pub critic_loss: f32,
@@ -548,7 +548,7 @@ impl Learner {
         self.critics[1].adam = q2;
     }
 
-    /// One TD3 update (the same schedule as [`crate::td3::Td3::update`]; `updates` is the count
+    /// One TD3 update (the same schedule as [`crate::learn::td3::Td3::update`]; `updates` is the count
     /// before this one, `key` the update's generator key).
     pub fn update(&mut self, b: &HostBatch, cfg: &Td3Config, updates: u64, key: Key) -> Stats {
         let rows = b.reward.len();

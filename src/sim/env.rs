@@ -8,7 +8,7 @@
 //! from the measured, delayed states → auto-reset of ended rows, whose last observation is kept in
 //! `final_obs`.
 //!
-//! All randomness comes from [`crate::rng`] keyed by `(seed, env row, step, stream)`, so rows are
+//! All randomness comes from [`crate::sim::rng`] keyed by `(seed, env row, step, stream)`, so rows are
 //! independent of thread count and of each other. Static data live in [`EnvParams`], per-row state
 //! in [`RowState`] (gymnax's `EnvParams` / `EnvState` split).
 
@@ -18,12 +18,12 @@ use rayon::prelude::*;
 
 use crate::config::{Config, ObservationKind};
 use crate::error::InputError;
-use crate::geometry::{
+use crate::sim::geometry::{
     MAX_SLOTS, SonarSlot, circumcircle, formation_geometry, relative_bearing, sense, wrap_pi,
 };
-use crate::reward::{NUM_TERMS, avoid_penalty, rudder_change, term, total_reward};
-use crate::rng::{Key, Stream, normal, uniform_range, uniform01};
-use crate::vehicle::{ActuatorLimits, Plant, VehicleState, rk4_step};
+use crate::sim::reward::{NUM_TERMS, avoid_penalty, rudder_change, term, total_reward};
+use crate::sim::rng::{Key, Stream, normal, uniform_range, uniform01};
+use crate::sim::vehicle::{ActuatorLimits, Plant, VehicleState, rk4_step};
 
 /// Bits of `StepOutput::events`: what happened to a row during the step.
 pub mod event {

@@ -18,9 +18,9 @@
 //! Gains are in [`Gains`]; the defaults were picked by a small sweep on 1 000 random episodes of
 //! the default config (docs/RESULTS.md).
 
-use crate::env::{BatchedEnv, EnvParams, RowState, own_measurement, parent_message};
-use crate::geometry::wrap_pi;
-use crate::rng::Key;
+use crate::sim::env::{BatchedEnv, EnvParams, RowState, own_measurement, parent_message};
+use crate::sim::geometry::wrap_pi;
+use crate::sim::rng::Key;
 
 /// Controller gains and ranges.
 #[derive(Clone, Debug)]

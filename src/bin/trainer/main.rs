@@ -7,10 +7,12 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+mod eval;
+
 use shoal::config::{Config, ObservationKind, Overrides};
 use shoal::error::{INPUT_ERROR_EXIT, InputError};
-use shoal::simulate;
-use shoal::vehicle::Preset;
+use shoal::sim::simulate;
+use shoal::sim::vehicle::Preset;
 
 #[derive(Parser)]
 #[command(
@@ -112,7 +114,7 @@ enum Command {
         write_config: Option<PathBuf>,
     },
     /// Measures a trained policy (or the classical baseline) over many batched episodes.
-    Eval(shoal::eval_cli::EvalOptions),
+    Eval(eval::EvalOptions),
     /// Copies a run's latest actors into a policy folder (safetensors + metadata.toml).
     Export {
         /// Run directory.
@@ -288,22 +290,22 @@ fn run(cli: Cli) -> Result<(), InputError> {
                     ObservationArg::Extended => ObservationKind::Extended,
                 }),
             };
-            if threads > shoal::env::MAX_THREADS {
+            if threads > shoal::sim::env::MAX_THREADS {
                 return Err(InputError::new(format!(
                     "--threads: must be in [0, {}] (0 = one per core; got {threads})",
-                    shoal::env::MAX_THREADS
+                    shoal::sim::env::MAX_THREADS
                 )));
             }
             let cfg = Config::resolve(config.as_deref(), &overrides)?;
             if let Some(p) = write_config {
                 write_atomic(&p, cfg.to_toml().as_bytes())?;
             }
-            let stats = shoal::rollout::run(&cfg, steps, threads)?;
+            let stats = shoal::sim::rollout::run(&cfg, steps, threads)?;
             println!("{stats}");
             Ok(())
         }
         Command::Eval(o) => {
-            print!("{}", shoal::eval_cli::eval_command(&o)?);
+            print!("{}", eval::eval_command(&o)?);
             Ok(())
         }
         Command::Export {
@@ -312,11 +314,11 @@ fn run(cli: Cli) -> Result<(), InputError> {
             trained_on,
         } => {
             let dev = burn::tensor::Device::flex();
-            let mut p = shoal::policy::load_as(&run, &dev, "--run")?;
+            let mut p = shoal::learn::policy::load_as(&run, &dev, "--run")?;
             if let Some(d) = trained_on {
                 p.meta.device = d;
             }
-            shoal::policy::export(&p, &out)?;
+            shoal::learn::policy::export(&p, &out)?;
             println!(
                 "exported {} ({} steps, {:.0} s on {}) to {}",
                 run.display(),
@@ -328,12 +330,12 @@ fn run(cli: Cli) -> Result<(), InputError> {
             Ok(())
         }
         Command::Plot { run, out } => {
-            let (h, rows) = shoal::figures::read_metrics(&run.join("metrics.csv"))?;
+            let (h, rows) = shoal::report::figures::read_metrics(&run.join("metrics.csv"))?;
             let dir = out.unwrap_or_else(|| run.clone());
             std::fs::create_dir_all(&dir)
                 .map_err(|e| InputError::new(format!("{}: {e}", dir.display())))?;
-            let fig = shoal::figures::training(&h, &rows, &format!("Training: {}", run.display()));
-            let files = shoal::plot::save(&fig, &dir.join("training"))
+            let fig = shoal::report::figures::training(&h, &rows, &format!("Training: {}", run.display()));
+            let files = shoal::report::plot::save(&fig, &dir.join("training"))
                 .map_err(|e| InputError::new(format!("{}: cannot write: {e}", dir.display())))?;
             for f in files {
                 println!("wrote {}", f.display());
@@ -352,7 +354,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
 }
 
 fn train(a: TrainArgs) -> Result<(), InputError> {
-    let device: shoal::device::DeviceChoice = a.device.parse()?;
+    let device: shoal::gpu::device::DeviceChoice = a.device.parse()?;
     if let Some(dir) = &a.resume {
         if !dir.join("checkpoints").join("latest").exists() {
             return Err(InputError::new(format!(
@@ -418,7 +420,7 @@ fn bench(
     json: bool,
     learner: bool,
 ) -> Result<(), InputError> {
-    use shoal::device::{DeviceChoice, Opened, open};
+    use shoal::gpu::device::{DeviceChoice, Opened, open};
     if !(secs.is_finite() && secs > 0.0) {
         return Err(InputError::new(format!("--secs: must be > 0 (got {secs})")));
     }

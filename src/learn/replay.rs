@@ -3,9 +3,9 @@
 
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
-use crate::rng::{Key, Stream, draw_u32};
+use crate::sim::rng::{Key, Stream, draw_u32};
 
-use crate::td3::Batch;
+use crate::learn::td3::Batch;
 
 /// Field order in [`Replay::fields`].
 const OBS: usize = 0;
@@ -116,7 +116,7 @@ impl Replay {
     }
 
     /// A uniform mini-batch of `size` rows (with replacement), the indices drawn from the
-    /// counter generator under `key` (a learner's [`crate::td3::Td3::key`]).
+    /// counter generator under `key` (a learner's [`crate::learn::td3::Td3::key`]).
     pub fn sample(&self, size: usize, key: Key) -> Batch {
         assert!(self.len > 0, "sampling an empty replay");
         let len = self.len as u64;

@@ -147,7 +147,7 @@ pub fn truncate_logs(run: &Path, step: u64) -> Result<Dropped, InputError> {
         }
         let bytes =
             std::fs::read(&path).map_err(|e| InputError::new(format!("{}: {e}", path.display())))?;
-        let records = crate::tensorboard::records(&bytes);
+        let records = crate::runlog::tensorboard::records(&bytes);
         let mut kept = Vec::with_capacity(bytes.len());
         let mut n_kept = 0;
         for (s, rec) in &records {

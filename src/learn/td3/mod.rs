@@ -2,13 +2,15 @@
 //! target copies of all three, Adam, delayed policy updates and clipped target-policy smoothing.
 //! One [`Td3`] per vehicle role. Two engines compute the same update: on a wgpu device (the GPU
 //! path) burn modules trained on the device's autodiff view; on the CPU device (`Device::flex()`)
-//! the hand-written update of [`crate::td3_cpu`], about twice as fast as burn `flex` there and held
+//! the hand-written update of [`crate::learn::td3::cpu`], about twice as fast as burn `flex` there and held
 //! to the burn engine by `tests/learner.rs`. Both read and write the same network files.
 //!
 //! Networks: two hidden ReLU layers (400, 300 in the paper); the actor ends in `tanh` (actions are
 //! normalised to `[-1, 1]`, mapped to thrust and rudder by the environment). The TD target
 //! `y = r + γ (1 − terminated) min(Q1', Q2')(s', clip(μ'(s') + clip(ε, ±c), ±1))` bootstraps through
 //! truncation: a time limit is not a terminal state.
+
+pub mod cpu;
 
 use std::collections::HashMap;
 
@@ -18,8 +20,7 @@ use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 
-use crate::rng::{Key, Stream, normal};
-use crate::td3_cpu;
+use crate::sim::rng::{Key, Stream, normal};
 
 /// Hyper-parameters of one learner (Table 3 defaults).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -153,10 +154,10 @@ struct BurnParts {
 enum Engine {
     /// burn autodiff on the learner's device (any device; the GPU path).
     Burn(Box<BurnParts>),
-    /// The hand-written CPU update ([`crate::td3_cpu`]); `templates` are burn modules of the
+    /// The hand-written CPU update ([`crate::learn::td3::cpu`]); `templates` are burn modules of the
     /// same shapes on the CPU device, for reading and writing checkpoint files.
     Cpu {
-        learner: Box<td3_cpu::Learner>,
+        learner: Box<cpu::Learner>,
         templates: Box<(Mlp, Twin)>,
     },
 }
@@ -212,7 +213,7 @@ fn with_params<M: Module>(m: M, params: &[&[f32]]) -> M {
 
 impl Td3 {
     /// A learner for `obs_dim` → `act_dim` on `device` (the non-autodiff device). On the CPU
-    /// device (`Device::flex()`) it runs the hand-written update of [`crate::td3_cpu`]; on any
+    /// device (`Device::flex()`) it runs the hand-written update of [`crate::learn::td3::cpu`]; on any
     /// other device it trains burn modules on the device's autodiff view. Both start from the same
     /// draws of the device generator, so a seed gives the same initial networks either way.
     pub fn new(obs_dim: usize, act_dim: usize, cfg: Td3Config, device: &Device) -> Self {
@@ -253,9 +254,9 @@ impl Td3 {
             }))
         } else {
             let net = |m: &Mlp, i: usize, o: usize| {
-                td3_cpu::Net::from_params(params_of(m), i, o).expect("an Mlp has six parameters")
+                cpu::Net::from_params(params_of(m), i, o).expect("an Mlp has six parameters")
             };
-            let learner = td3_cpu::Learner::new(
+            let learner = cpu::Learner::new(
                 net(&actor, obs_dim, act_dim),
                 net(&critic.q1, obs_dim + act_dim, 1),
                 net(&critic.q2, obs_dim + act_dim, 1),
@@ -341,7 +342,7 @@ impl Td3 {
                 let (o, i) = self.dims;
                 let mut c = c;
                 let q2 = c.split_off(6);
-                let net = |p, i, o| td3_cpu::Net::from_params(p, i, o).expect("same shapes");
+                let net = |p, i, o| cpu::Net::from_params(p, i, o).expect("same shapes");
                 let (actor, q1, q2) = (net(a, o, i), net(c, o + i, 1), net(q2, o + i, 1));
                 learner.set_nets([actor.clone(), q1.clone(), q2.clone(), actor, q1, q2]);
             }
@@ -361,7 +362,7 @@ impl Td3 {
                 );
                 let (next_obs, terminated) = (host(b.next_obs.clone()), host(b.terminated.clone()));
                 let demo = b.demo.clone().map(host);
-                let hb = td3_cpu::HostBatch {
+                let hb = cpu::HostBatch {
                     obs: &obs,
                     act: &act,
                     reward: &reward,
@@ -482,21 +483,21 @@ impl Td3 {
             Engine::Cpu { learner, templates } => {
                 let (a, c) = (&templates.0, &templates.1);
                 let (o, i) = self.dims;
-                let load_a = |f: &str| -> Result<td3_cpu::Net, String> {
+                let load_a = |f: &str| -> Result<cpu::Net, String> {
                     let m = a.clone().try_load_file(dir.join(f)).map_err(|x| e(f, x))?;
-                    td3_cpu::Net::from_params(params_of(&m), o, i).ok_or_else(|| {
+                    cpu::Net::from_params(params_of(&m), o, i).ok_or_else(|| {
                         format!("{}: not an actor of this shape", dir.join(f).display())
                     })
                 };
-                let load_c = |f: &str| -> Result<(td3_cpu::Net, td3_cpu::Net), String> {
+                let load_c = |f: &str| -> Result<(cpu::Net, cpu::Net), String> {
                     let m = c.clone().try_load_file(dir.join(f)).map_err(|x| e(f, x))?;
                     let mut p = params_of(&m);
                     let q2 = p.split_off(6);
                     let bad =
                         || format!("{}: not twin critics of this shape", dir.join(f).display());
                     Ok((
-                        td3_cpu::Net::from_params(p, o + i, 1).ok_or_else(bad)?,
-                        td3_cpu::Net::from_params(q2, o + i, 1).ok_or_else(bad)?,
+                        cpu::Net::from_params(p, o + i, 1).ok_or_else(bad)?,
+                        cpu::Net::from_params(q2, o + i, 1).ok_or_else(bad)?,
                     ))
                 };
                 let actor = load_a("actor.bpk")?;
@@ -573,7 +574,7 @@ fn param_paths(prefix: &str, n: usize) -> Vec<String> {
 fn save_adam<M: Module>(
     path: &std::path::Path,
     template: &M,
-    adams: &[(&td3_cpu::Adam, &Vec<String>)],
+    adams: &[(&cpu::Adam, &Vec<String>)],
 ) -> Result<(), String> {
     use burn::store::burn_pack::{Bytes, DType, Scalar, Tensor as PackTensor, Writer};
     struct Ids(Vec<(u64, Vec<usize>)>);
@@ -619,8 +620,8 @@ fn save_adam<M: Module>(
 fn load_adam(
     path: &std::path::Path,
     paths: &[String],
-    net: &td3_cpu::Net,
-) -> Result<td3_cpu::Adam, String> {
+    net: &cpu::Net,
+) -> Result<cpu::Adam, String> {
     use burn::store::burn_pack::Reader;
     let bad = |what: String| format!("{}: {what}", path.display());
     let r = Reader::from_file(path).map_err(|e| bad(e.to_string()))?;
@@ -658,7 +659,7 @@ fn load_adam(
             .ok_or_else(|| bad(format!("`{p}`: no step count")))?;
         t = Some(steps);
     }
-    Ok(td3_cpu::Adam {
+    Ok(cpu::Adam {
         m,
         v,
         t: t.unwrap_or(0),

@@ -1,0 +1,13 @@
+//! Learning: the three TD3 agents (leader, left followers, right followers) and what they learn
+//! from.
+//!
+//! - [`td3`]: the learner, on burn's autodiff (any device) or the hand-written CPU update
+//!   ([`td3::cpu`]), held together by an equivalence test.
+//! - [`replay`]: the replay ring on the learner's device.
+//! - [`noise`]: Ornstein–Uhlenbeck exploration noise (eq. 24), on the host and on the device.
+//! - [`policy`]: shipped policies (safetensors actors + metadata), loading run directories.
+
+pub mod noise;
+pub mod policy;
+pub mod replay;
+pub mod td3;

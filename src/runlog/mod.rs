@@ -1,0 +1,8 @@
+//! What a run leaves on disk and how it stays consistent: the run directory's lock and checkpoint
+//! pointer, logs cut back on resume, and the TensorBoard event files.
+//!
+//! - [`rundir`]: one writer per run, `checkpoints/latest`, log truncation on resume.
+//! - [`tensorboard`]: scalar event files TensorBoard opens, and their reader.
+
+pub mod rundir;
+pub mod tensorboard;
