@@ -4,7 +4,8 @@
 use std::time::Instant;
 
 use burn::tensor::{Device, Distribution, Tensor};
-use shoal::learn::td3::{Batch, Td3, Td3Config, soft_update};
+use shoal::config::Td3Config;
+use shoal::learn::td3::{Batch, Td3, soft_update};
 
 fn main() {
     let device = Device::flex();

@@ -159,7 +159,8 @@ pub fn learner(
     burn_engine: bool,
     min_secs: f64,
 ) -> BenchRow {
-    use crate::learn::td3::{Batch, Td3, Td3Config};
+    use crate::config::Td3Config;
+    use crate::learn::td3::{Batch, Td3};
     let td3 = Td3Config {
         batch_size: batch,
         ..cfg.train.td3.clone()

@@ -10,8 +10,6 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::InputError;
-use crate::sim::reward::RewardConfig;
-use crate::sim::vehicle::Preset;
 
 /// `configs/default.toml`, compiled in.
 pub const EMBEDDED_DEFAULT: &str = include_str!("../configs/default.toml");
@@ -32,6 +30,133 @@ pub const MAX_BATCH: usize = 65_536;
 /// Upper bound on episodes of one evaluation (`--episodes`, a scenario's `episodes`,
 /// `train.eval_episodes`).
 pub const MAX_EPISODES: u32 = 1_000_000;
+
+/// The three learner roles, in agent order.
+pub const ROLES: [&str; 3] = ["leader", "left", "right"];
+
+/// The role (agent index) of vehicle `v`.
+pub fn role_of(cfg: &Config, v: usize) -> usize {
+    match v {
+        0 => 0,
+        _ => match cfg.formation.followers[v - 1].side {
+            Side::Left => 1,
+            Side::Right => 2,
+        },
+    }
+}
+
+/// Upper bound on sonar slots (a fixed array in the WGSL twin).
+pub const MAX_SLOTS: usize = 8;
+
+/// Names of the reward terms, in the order of the `terms` arrays (the `reward/<name>` metrics).
+pub const TERMS: [&str; NUM_TERMS] = [
+    "target",
+    "obstacle",
+    "collision_avoid",
+    "thrust",
+    "rudder",
+    "distance",
+    "angle",
+    "goal",
+    "failure",
+    "speed",
+    "rudder_change",
+];
+/// Number of reward terms.
+pub const NUM_TERMS: usize = 11;
+
+/// Weights of the reward terms and the safety margin (the paper gives no values; see MODEL.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardConfig {
+    /// `w_A`, weight of the leader's heading-to-target term `−|λ_LG − ψ_L|` (eq. 11), 1/rad (default: 1.0)
+    pub w_target: f32,
+    /// `w_OA`, weight of the obstacle term (eq. 12 or 13), 1/m (default: 0.2)
+    pub w_obstacle: f32,
+    /// `w_CA`, weight of the AUV–AUV term (eq. 14), 1/m (default: 0.2)
+    pub w_collision_avoid: f32,
+    /// `w_E1`, weight of `−|X_prop| / X_max` (eq. 15) (default: 0.05)
+    pub w_thrust: f32,
+    /// `w_E2`, weight of `−|δ_r| / δ_max` (eq. 15) (default: 0.05)
+    pub w_rudder: f32,
+    /// `w_Fd`, weight of the follower's scaled distance error (eq. 17) (default: 1.0)
+    pub w_distance: f32,
+    /// `w_FA`, weight of the follower's angle error (eq. 18), 1/rad (default: 1.0)
+    pub w_angle: f32,
+    /// Bonus to the leader on reaching the target (not in the paper) (default: 50.0)
+    pub w_goal: f32,
+    /// Penalty to a vehicle that collides or leaves the arena (not in the paper) (default: 50.0)
+    pub w_failure: f32,
+    /// `d_safe`, the safety margin beyond the shell (eqs 12–14), m (default: 5.0)
+    pub d_safe: f32,
+    /// Weight of the leader's speed term `−|V_L − V_d| / V_d` (not in the paper: without it the
+    /// leader may outrun its followers, which cannot then keep formation) (default: 0.5)
+    pub w_speed: f32,
+    /// Weight of `−|δ_r(t) − δ_r(t−1)| / (2 δ_max)`, the change of the rudder command since the
+    /// vehicle's previous decision (0 at an episode's first, from a centred rudder); not in the
+    /// paper, against rudder chatter (MODEL.md) (default: 0.0)
+    pub w_rudder_change: f32,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        RewardConfig {
+            w_target: 1.0,
+            w_obstacle: 0.2,
+            w_collision_avoid: 0.2,
+            w_thrust: 0.05,
+            w_rudder: 0.05,
+            w_distance: 1.0,
+            w_angle: 1.0,
+            w_goal: 50.0,
+            w_failure: 50.0,
+            d_safe: 5.0,
+            w_speed: 0.5,
+            w_rudder_change: 0.0,
+        }
+    }
+}
+
+impl RewardConfig {
+    /// The weights in [`TERMS`] order.
+    pub fn weights(&self) -> [f32; NUM_TERMS] {
+        [
+            self.w_target,
+            self.w_obstacle,
+            self.w_collision_avoid,
+            self.w_thrust,
+            self.w_rudder,
+            self.w_distance,
+            self.w_angle,
+            self.w_goal,
+            self.w_failure,
+            self.w_speed,
+            self.w_rudder_change,
+        ]
+    }
+}
+
+/// Named coefficient sets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// Table 2 exactly, plus `Y_ṙ = 1.93` (absent from Table 2; the value of the paper's source).
+    Paper,
+    /// Table 2 with Prestero's cross-flow drag `Y_v|v| = −1310 kg/m` (Table 2's −1.31 looks like a
+    /// unit slip of this value).
+    Prestero,
+}
+
+impl Preset {
+    /// Lower-case name as used on the command line and in config files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Paper => "paper",
+            Preset::Prestero => "prestero",
+        }
+    }
+
+}
 
 /// Which observation the agents get.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -142,7 +267,7 @@ pub struct TrainConfig {
     /// the replay holds demonstrations throughout; CPU path only; not in the paper (default: 0)
     pub guide_envs: u32,
     /// The learner's hyper-parameters.
-    pub td3: crate::learn::td3::Td3Config,
+    pub td3: Td3Config,
 }
 
 impl Default for TrainConfig {
@@ -162,7 +287,51 @@ impl Default for TrainConfig {
             eval_episodes: 256,
             obstacles_from_step: 0,
             guide_envs: 0,
-            td3: crate::learn::td3::Td3Config::default(),
+            td3: Td3Config::default(),
+        }
+    }
+}
+
+/// Hyper-parameters of one learner (Table 3 defaults).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Td3Config {
+    /// Hidden layer widths (default: [400, 300])
+    pub hidden: [usize; 2],
+    /// Actor learning rate (default: 1e-3)
+    pub actor_lr: f64,
+    /// Critic learning rate (default: 1e-4)
+    pub critic_lr: f64,
+    /// Discount γ (default: 0.99)
+    pub gamma: f32,
+    /// Polyak factor τ of the target update (default: 0.005)
+    pub tau: f32,
+    /// Critic updates per actor and target update (default: 2)
+    pub policy_delay: u32,
+    /// Standard deviation of the target-policy smoothing noise (default: 0.2)
+    pub target_noise: f32,
+    /// Clip of the target-policy smoothing noise (default: 0.5)
+    pub noise_clip: f32,
+    /// Mini-batch size (default: 256)
+    pub batch_size: usize,
+    /// Weight of a behaviour-cloning term on demonstration rows in the actor loss, TD3+BC style
+    /// (the Q term is then normalised by its mean magnitude); 0 = plain TD3 (default: 0.0)
+    pub bc_weight: f32,
+}
+
+impl Default for Td3Config {
+    fn default() -> Self {
+        Td3Config {
+            hidden: [400, 300],
+            actor_lr: 1e-3,
+            critic_lr: 1e-4,
+            gamma: 0.99,
+            tau: 0.005,
+            policy_delay: 2,
+            target_noise: 0.2,
+            noise_clip: 0.5,
+            batch_size: 256,
+            bc_weight: 0.0,
         }
     }
 }
@@ -505,7 +674,7 @@ impl Config {
             "env.obstacle_slots",
             e.obstacle_slots as f64,
             1.0,
-            crate::sim::geometry::MAX_SLOTS as f64,
+            MAX_SLOTS as f64,
         )?;
         range("env.desired_speed", e.desired_speed as f64, 0.1, 3.0)?;
         range("env.start_jitter", e.start_jitter as f64, 0.0, 50.0)?;
@@ -579,7 +748,7 @@ impl Config {
             range(&format!("{k}.start[0]"), fc.start[0] as f64, 0.0, a)?;
             range(&format!("{k}.start[1]"), fc.start[1] as f64, 0.0, a)?;
         }
-        for (name, w) in crate::sim::reward::TERMS.iter().zip(r.weights()) {
+        for (name, w) in TERMS.iter().zip(r.weights()) {
             range(&format!("reward.w_{name}"), w as f64, 0.0, 1e6)?;
         }
         range("reward.d_safe", r.d_safe as f64, 0.0, 100.0)?;

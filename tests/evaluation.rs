@@ -11,7 +11,8 @@ use shoal::sim::env::event;
 use shoal::eval::{Controller, EpisodeRecord, Request, metrics, run, wilson};
 use shoal::learn::policy::{Policy, PolicyMeta, export, load, role_dims};
 use shoal::eval::scenario::{self, Scenario};
-use shoal::learn::td3::{Mlp, Td3Config};
+use shoal::config::Td3Config;
+use shoal::learn::td3::Mlp;
 
 mod common;
 use common::{assert_input_error, stderr, trainer};

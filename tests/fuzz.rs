@@ -367,8 +367,8 @@ fn mutated_configs_validate_or_give_one_error_line() {
         let text = mutated_toml(&seed_texts, &mut r);
         tally.run(&text, || {
             let cfg = Config::from_toml(&text, "fuzz.toml").map_err(|e| e.to_string())?;
-            let mut needs = shoal::memory::training_needs(&cfg);
-            needs.push(shoal::memory::env_need(&cfg, cfg.envs as usize, "envs"));
+            let mut needs = shoal::train::budget::training_needs(&cfg);
+            needs.push(shoal::sim::env::memory_need(&cfg, cfg.envs as usize, "envs"));
             shoal::memory::check(&needs, Some(24e9), "fuzz.toml").map_err(|e| e.to_string())?;
             step_a_little(&cfg)
         });

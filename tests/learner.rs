@@ -6,7 +6,8 @@
 
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use shoal::learn::replay::Replay;
-use shoal::learn::td3::{Batch, Td3, Td3Config};
+use shoal::config::Td3Config;
+use shoal::learn::td3::{Batch, Td3};
 
 fn bandit_batch(n: usize, policy: Option<&Td3>, noise: f32, device: &Device) -> (Batch, f32) {
     let s = Tensor::<2>::random([n, 2], Distribution::Uniform(-1.0, 1.0), device);

@@ -88,7 +88,7 @@ fn short_training_improves_the_leaders_and_followers_returns() {
         assert!(
             a > b + margin * b.abs(),
             "{}: return {b:.1} untrained → {a:.1} trained (needs +{:.0} %)",
-            shoal::train::ROLES[role],
+            shoal::config::ROLES[role],
             margin * 100.0
         );
     }
@@ -117,7 +117,11 @@ fn run_directory_holds_config_metrics_events_and_checkpoints_and_resume_continue
     );
     let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert!(lines[0].starts_with("step,charts/SPS,") && lines[0].contains("losses/qf_loss/leader"));
+    assert!(
+        lines[0].starts_with(&format!("step,{},", shoal::runlog::metrics::SPS))
+            && lines[0].contains(&shoal::runlog::metrics::qf_loss("leader"))
+    );
+    assert_eq!(lines[0], format!("step,{}", shoal::runlog::metrics::names().join(",")));
     assert_eq!(lines.len(), 1 + 3, "rows at steps 40, 80, 120");
     assert!(std::fs::read_dir(d).unwrap().any(|e| {
         e.unwrap()
@@ -282,7 +286,7 @@ fn training_on_the_software_adapter_keeps_env_replay_and_learners_on_the_device(
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let q = header
         .iter()
-        .position(|h| *h == "losses/qf_loss/leader")
+        .position(|h| *h == shoal::runlog::metrics::qf_loss("leader"))
         .unwrap();
     assert!(
         last[q].parse::<f64>().unwrap().is_finite(),

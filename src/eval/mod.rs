@@ -33,7 +33,8 @@ use crate::sim::geometry::{formation_geometry, wrap_pi};
 use crate::learn::policy::Policy;
 use crate::eval::scenario::Scenario;
 use crate::learn::td3::Td3;
-use crate::train::{ROLES, act_roles, role_of};
+use crate::config::{ROLES, role_of};
+use crate::learn::roles::act_roles;
 use crate::gpu::wgsl_env::WgslEnv;
 
 /// Seconds after an episode's start from which formation errors count.
@@ -201,7 +202,7 @@ pub fn run(
     };
     cfg.seed = req.scenario.and_then(|s| s.seed).unwrap_or(req.seed);
     crate::memory::check(
-        &[crate::memory::env_need(&cfg, n, "--episodes (or a scenario's episodes)")],
+        &[crate::sim::env::memory_need(&cfg, n, "--episodes (or a scenario's episodes)")],
         crate::memory::available(),
         "eval",
     )?;

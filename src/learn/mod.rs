@@ -3,6 +3,7 @@
 //!
 //! - [`td3`]: the learner, on burn's autodiff (any device) or the hand-written CPU update
 //!   ([`td3::cpu`]), held together by an equivalence test.
+//! - [`roles`]: each vehicle's observations to the actor of its role, and back.
 //! - [`replay`]: the replay ring on the learner's device.
 //! - [`noise`]: Ornstein–Uhlenbeck exploration noise (eq. 24), on the host and on the device.
 //! - [`policy`]: shipped policies (safetensors actors + metadata), loading run directories.
@@ -10,4 +11,5 @@
 pub mod noise;
 pub mod policy;
 pub mod replay;
+pub mod roles;
 pub mod td3;

@@ -14,9 +14,8 @@ use serde::{Deserialize, Serialize};
 use crate::config::Config;
 use crate::sim::env::obs_dim;
 use crate::error::InputError;
-use crate::report::figures::read_metrics;
 use crate::learn::td3::Mlp;
-use crate::train::{ROLES, role_of};
+use crate::config::{ROLES, role_of};
 
 /// What `metadata.toml` records about a shipped policy.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -198,8 +197,8 @@ pub fn read_meta(dir: &Path) -> Result<PolicyMeta, InputError> {
 /// Training wall time up to batched step `step`, summed from `metrics.csv` (each row covers the
 /// steps since the previous one at its `charts/SPS`).
 fn wall_until(run: &Path, step: u64, cfg: &Config) -> Option<f64> {
-    let (header, rows) = read_metrics(&run.join("metrics.csv")).ok()?;
-    let sps_col = header.iter().position(|h| h == "charts/SPS")?;
+    let (header, rows) = crate::runlog::metrics::read(&run.join("metrics.csv")).ok()?;
+    let sps_col = header.iter().position(|h| h == crate::runlog::metrics::SPS)?;
     let (mut wall, mut prev) = (0.0, 0.0);
     for r in rows.iter().take_while(|r| r[0] <= step as f64) {
         // A resumed run restarts its rows' step counter from the checkpoint: never count back.

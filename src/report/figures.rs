@@ -154,44 +154,6 @@ pub fn nav_errors(tr: &Trace, title: &str) -> Figure {
     }
 }
 
-/// A run's `metrics.csv` as columns: `(header, rows)`; empty cells are NaN.
-pub fn read_metrics(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), InputError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::new(format!("{}: cannot read: {e}", path.display())))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .ok_or_else(|| InputError::new(format!("{}: empty", path.display())))?
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let mut rows = Vec::new();
-    for (i, l) in lines.enumerate() {
-        let r: Vec<f64> = l
-            .split(',')
-            .map(|c| {
-                if c.is_empty() {
-                    Ok(f64::NAN)
-                } else {
-                    c.parse::<f64>()
-                }
-            })
-            .collect::<Result<_, _>>()
-            .map_err(|_| InputError::new(format!("{}:{}: not a number", path.display(), i + 2)))?;
-        if r.len() != header.len() {
-            return Err(InputError::new(format!(
-                "{}:{}: {} columns, header has {}",
-                path.display(),
-                i + 2,
-                r.len(),
-                header.len()
-            )));
-        }
-        rows.push(r);
-    }
-    Ok((header, rows))
-}
-
 fn running_mean(pts: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
     let mut out = Vec::new();
     let finite: Vec<(f64, f64)> = pts.iter().copied().filter(|p| p.1.is_finite()).collect();
@@ -217,7 +179,7 @@ pub fn training(header: &[String], rows: &[Vec<f64>], title: &str) -> Figure {
     .iter()
     .enumerate()
     {
-        if let Some(c) = col(&format!("charts/episodic_return/{role}")) {
+        if let Some(c) = col(&crate::runlog::metrics::episodic_return(role)) {
             let p = pts(c);
             panels.push(Panel {
                 title: format!("Episodic return, {label}"),
@@ -243,8 +205,8 @@ pub fn training(header: &[String], rows: &[Vec<f64>], title: &str) -> Figure {
         ..Panel::default()
     };
     for (name, label, color) in [
-        ("charts/success_rate", "success", 2),
-        ("charts/collision_rate", "collision", 3),
+        (crate::runlog::metrics::SUCCESS_RATE, "success", 2),
+        (crate::runlog::metrics::COLLISION_RATE, "collision", 3),
     ] {
         if let Some(c) = col(name) {
             let p: Vec<(f64, f64)> = pts(c).iter().map(|(x, y)| (*x, 100.0 * y)).collect();

@@ -136,14 +136,27 @@ impl EventWriter {
         let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap_or_default();
-        // The process id keeps a resumed run from overwriting an earlier process's file.
-        let name = format!(
+        // Never over an existing file: a resumed run (even in the same second and process)
+        // writes a new one beside the earlier ones.
+        let base = format!(
             "events.out.tfevents.{}.shoal.{}",
             now.as_secs(),
             std::process::id()
         );
+        let mut k = 0;
+        let file = loop {
+            let name = if k == 0 { base.clone() } else { format!("{base}.{k}") };
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(dir.join(name))
+            {
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && k < 1000 => k += 1,
+                r => break r?,
+            }
+        };
         let mut w = EventWriter {
-            out: BufWriter::new(File::create(dir.join(name))?),
+            out: BufWriter::new(file),
         };
         let header = event(now.as_secs_f64(), 0, |e| {
             field_bytes(3, b"brain.Event:2", e)

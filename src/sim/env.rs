@@ -147,6 +147,38 @@ impl EnvParams {
     }
 }
 
+/// The environment's need for `n` rows, under the name of the key (or flag) that sets `n`.
+pub fn memory_need(cfg: &Config, n: usize, key: &'static str) -> crate::memory::Need {
+    crate::memory::Need {
+        key,
+        what: "environments",
+        bytes: env_bytes(cfg, n),
+    }
+}
+
+/// Bytes of `n` environment rows on the CPU reference: the rows' state (the delay history
+/// included), the step outputs, and the copies the loops around it hold; doubled for allocator
+/// slack.
+fn env_bytes(cfg: &Config, n: usize) -> f64 {
+    let nveh = cfg.num_vehicles() as f64;
+    let obs_row: usize = (0..cfg.num_vehicles())
+        .map(|v| crate::sim::env::obs_dim(cfg, v))
+        .sum();
+    let ring = if cfg.delay.enabled {
+        (cfg.delay.max / cfg.vehicle.dt).ceil() as f64 + 1.0
+    } else {
+        1.0
+    };
+    let row = nveh * (24.0 + 12.0 + 4.0 + 4.0 + 8.0)
+        + ring * nveh * 24.0
+        + cfg.obstacles.count.max(crate::config::MAX_OBSTACLES as u32) as f64 * 12.0
+        + 256.0;
+    let output = obs_row as f64 * 8.0 + nveh * (8.0 + NUM_TERMS as f64 * 4.0) + 16.0;
+    // Observations, actions and noise as the loops hold them (tensors, traces, records).
+    let around = obs_row as f64 * 16.0 + nveh * 2.0 * 4.0 * 4.0 + 256.0;
+    2.0 * n as f64 * (row + output + around)
+}
+
 /// Observation length of vehicle `v` (0 = leader) under `cfg`.
 pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     let k = cfg.env.obstacle_slots as usize;
@@ -262,7 +294,7 @@ impl BatchedEnv {
             )));
         }
         crate::memory::check(
-            &[crate::memory::env_need(cfg, n, "envs")],
+            &[memory_need(cfg, n, "envs")],
             crate::memory::available(),
             "config",
         )?;
@@ -998,5 +1030,22 @@ pub fn random_actions(seed: u64, step: u32, n: usize, nveh: usize, out: &mut [f3
         for j in 0..nveh * 2 {
             out[i * nveh * 2 + j] = 2.0 * uniform01(key, Stream::RandomPolicy, j as u32) - 1.0;
         }
+    }
+}
+
+#[cfg(test)]
+mod memory_tests {
+    //! The environment's memory estimate grows with the rows and with the delay history.
+    use super::*;
+
+    #[test]
+    fn long_delay_histories_grow_the_environment_estimate() {
+        let mut cfg = Config::default();
+        let plain = memory_need(&cfg, 4096, "envs").bytes;
+        assert!(memory_need(&cfg, 8192, "envs").bytes > 1.9 * plain);
+        cfg.delay.enabled = true;
+        cfg.delay.max = 10.0;
+        cfg.vehicle.dt = 1e-3;
+        assert!(memory_need(&cfg, 4096, "envs").bytes > 100.0 * plain);
     }
 }

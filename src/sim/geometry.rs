@@ -158,8 +158,7 @@ pub fn sense(
     }
 }
 
-/// Upper bound on sonar slots (a fixed array in the WGSL twin).
-pub const MAX_SLOTS: usize = 8;
+pub use crate::config::MAX_SLOTS;
 
 #[cfg(test)]
 mod tests {

@@ -5,24 +5,8 @@
 //! too (`StepOutput::terms`), so `reward/<term>` can be logged per agent. Twin functions in WGSL
 //! carry the same names.
 
-use serde::{Deserialize, Serialize};
 
-/// Names of the reward terms, in the order of the `terms` arrays (the `reward/<name>` metrics).
-pub const TERMS: [&str; NUM_TERMS] = [
-    "target",
-    "obstacle",
-    "collision_avoid",
-    "thrust",
-    "rudder",
-    "distance",
-    "angle",
-    "goal",
-    "failure",
-    "speed",
-    "rudder_change",
-];
-/// Number of reward terms.
-pub const NUM_TERMS: usize = 11;
+pub use crate::config::{NUM_TERMS, RewardConfig, TERMS};
 
 /// Index of each term in [`TERMS`].
 #[allow(missing_docs)]
@@ -40,76 +24,7 @@ pub mod term {
     pub const RUDDER_CHANGE: usize = 10;
 }
 
-/// Weights of the reward terms and the safety margin (the paper gives no values; see MODEL.md).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RewardConfig {
-    /// `w_A`, weight of the leader's heading-to-target term `−|λ_LG − ψ_L|` (eq. 11), 1/rad (default: 1.0)
-    pub w_target: f32,
-    /// `w_OA`, weight of the obstacle term (eq. 12 or 13), 1/m (default: 0.2)
-    pub w_obstacle: f32,
-    /// `w_CA`, weight of the AUV–AUV term (eq. 14), 1/m (default: 0.2)
-    pub w_collision_avoid: f32,
-    /// `w_E1`, weight of `−|X_prop| / X_max` (eq. 15) (default: 0.05)
-    pub w_thrust: f32,
-    /// `w_E2`, weight of `−|δ_r| / δ_max` (eq. 15) (default: 0.05)
-    pub w_rudder: f32,
-    /// `w_Fd`, weight of the follower's scaled distance error (eq. 17) (default: 1.0)
-    pub w_distance: f32,
-    /// `w_FA`, weight of the follower's angle error (eq. 18), 1/rad (default: 1.0)
-    pub w_angle: f32,
-    /// Bonus to the leader on reaching the target (not in the paper) (default: 50.0)
-    pub w_goal: f32,
-    /// Penalty to a vehicle that collides or leaves the arena (not in the paper) (default: 50.0)
-    pub w_failure: f32,
-    /// `d_safe`, the safety margin beyond the shell (eqs 12–14), m (default: 5.0)
-    pub d_safe: f32,
-    /// Weight of the leader's speed term `−|V_L − V_d| / V_d` (not in the paper: without it the
-    /// leader may outrun its followers, which cannot then keep formation) (default: 0.5)
-    pub w_speed: f32,
-    /// Weight of `−|δ_r(t) − δ_r(t−1)| / (2 δ_max)`, the change of the rudder command since the
-    /// vehicle's previous decision (0 at an episode's first, from a centred rudder); not in the
-    /// paper, against rudder chatter (MODEL.md) (default: 0.0)
-    pub w_rudder_change: f32,
-}
 
-impl Default for RewardConfig {
-    fn default() -> Self {
-        RewardConfig {
-            w_target: 1.0,
-            w_obstacle: 0.2,
-            w_collision_avoid: 0.2,
-            w_thrust: 0.05,
-            w_rudder: 0.05,
-            w_distance: 1.0,
-            w_angle: 1.0,
-            w_goal: 50.0,
-            w_failure: 50.0,
-            d_safe: 5.0,
-            w_speed: 0.5,
-            w_rudder_change: 0.0,
-        }
-    }
-}
-
-impl RewardConfig {
-    /// The weights in [`TERMS`] order.
-    pub fn weights(&self) -> [f32; NUM_TERMS] {
-        [
-            self.w_target,
-            self.w_obstacle,
-            self.w_collision_avoid,
-            self.w_thrust,
-            self.w_rudder,
-            self.w_distance,
-            self.w_angle,
-            self.w_goal,
-            self.w_failure,
-            self.w_speed,
-            self.w_rudder_change,
-        ]
-    }
-}
 
 /// The rudder-change term: `−|δ − δ_prev| / (2 δ_max)`, in [−1, 0]. Twin: `rudder_change`.
 #[inline]

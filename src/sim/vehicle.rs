@@ -46,26 +46,9 @@ pub struct Coefficients {
     pub n_uud: f32,
 }
 
-/// Named coefficient sets.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Preset {
-    /// Table 2 exactly, plus `Y_ṙ = 1.93` (absent from Table 2; the value of the paper's source).
-    Paper,
-    /// Table 2 with Prestero's cross-flow drag `Y_v|v| = −1310 kg/m` (Table 2's −1.31 looks like a
-    /// unit slip of this value).
-    Prestero,
-}
+pub use crate::config::Preset;
 
 impl Preset {
-    /// Lower-case name as used on the command line and in config files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Preset::Paper => "paper",
-            Preset::Prestero => "prestero",
-        }
-    }
-
     /// The coefficient set, with the centre of gravity at `(x_g, y_g)`.
     pub fn coefficients(self, x_g: f32, y_g: f32) -> Coefficients {
         let paper = Coefficients {

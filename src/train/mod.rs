@@ -6,37 +6,26 @@
 //! train → log → checkpoint. Every follower of a side shares that side's agent (so a five-vehicle
 //! tree trains with the same three agents).
 
+pub mod budget;
+
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use burn::tensor::{Device, Tensor, TensorData};
 
-use crate::config::{Config, Side};
+use crate::config::{Config, ROLES, role_of};
+use crate::learn::roles::act_all;
 use crate::gpu::device::{DeviceChoice, Opened, open};
 use crate::sim::env::{BatchedEnv, EnvParams, event};
 use crate::error::InputError;
 use crate::eval::{EvalMetrics, evaluate};
 use crate::learn::noise::{OuDevice, OuNoise};
 use crate::learn::replay::Replay;
-use crate::sim::reward::{NUM_TERMS, TERMS};
+use crate::sim::reward::NUM_TERMS;
 use crate::learn::td3::{Batch, Td3, UpdateStats};
 use crate::runlog::tensorboard::EventWriter;
 use crate::gpu::wgsl_env::{WgslEnv, host};
-
-/// The three learner roles, in agent order.
-pub const ROLES: [&str; 3] = ["leader", "left", "right"];
-
-/// The role (agent index) of vehicle `v`.
-pub fn role_of(cfg: &Config, v: usize) -> usize {
-    match v {
-        0 => 0,
-        _ => match cfg.formation.followers[v - 1].side {
-            Side::Left => 1,
-            Side::Right => 2,
-        },
-    }
-}
 
 /// How a run is started.
 #[derive(Clone, Debug)]
@@ -264,72 +253,6 @@ impl Noise {
     }
 }
 
-/// Deterministic actions of every vehicle, one forward pass per agent: `n × (nveh · 2)`.
-pub fn act_all(agents: &[Td3], cfg: &Config, p: &EnvParams, obs: &Tensor<2>) -> Tensor<2> {
-    act_roles(&|r, x| agents[r].act(x), cfg, p, obs)
-}
-
-/// [`act_all`] for any actors: `act(role, observations of that role) → actions`.
-pub fn act_roles(
-    act: &dyn Fn(usize, Tensor<2>) -> Tensor<2>,
-    cfg: &Config,
-    p: &EnvParams,
-    obs: &Tensor<2>,
-) -> Tensor<2> {
-    let n = obs.dims()[0];
-    let mut per_vehicle: Vec<Option<Tensor<2>>> = vec![None; p.nveh];
-    for r in 0..ROLES.len() {
-        let vs: Vec<usize> = (0..p.nveh).filter(|v| role_of(cfg, *v) == r).collect();
-        if vs.is_empty() {
-            continue;
-        }
-        let x = Tensor::cat(
-            vs.iter()
-                .map(|v| {
-                    obs.clone()
-                        .slice([0..n, p.obs_offset[*v]..p.obs_offset[*v] + p.obs_dim[*v]])
-                })
-                .collect(),
-            0,
-        );
-        let a = act(r, x);
-        for (i, v) in vs.iter().enumerate() {
-            per_vehicle[*v] = Some(a.clone().slice([i * n..(i + 1) * n, 0..2]));
-        }
-    }
-    Tensor::cat(
-        per_vehicle
-            .into_iter()
-            .map(|a| a.expect("every vehicle has a role"))
-            .collect(),
-        1,
-    )
-}
-
-/// Metric names (CleanRL's vocabulary plus ours), also the `metrics.csv` columns after `step`.
-fn metric_names() -> Vec<String> {
-    let mut m: Vec<String> = [
-        "charts/SPS",
-        "charts/episodes",
-        "charts/success_rate",
-        "charts/collision_rate",
-        "charts/timeout_rate",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    for r in ROLES {
-        m.push(format!("charts/episodic_return/{r}"));
-        m.push(format!("losses/qf_loss/{r}"));
-        m.push(format!("losses/actor_loss/{r}"));
-        m.push(format!("losses/q_mean/{r}"));
-        for t in TERMS {
-            m.push(format!("reward/{t}/{r}"));
-        }
-    }
-    m
-}
-
 /// Averages over one logging interval.
 #[derive(Default)]
 struct Interval {
@@ -371,8 +294,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
     let n = cfg.envs as usize;
     let t = &cfg.train;
     // Everything this run will hold, before any of it is allocated.
-    let mut needs = crate::memory::training_needs(cfg);
-    needs.push(crate::memory::env_need(cfg, n, "envs"));
+    let mut needs = budget::training_needs(cfg);
+    needs.push(crate::sim::env::memory_need(cfg, n, "envs"));
     crate::memory::check(&needs, crate::memory::available(), "config")?;
     let mut env = match &opened {
         Opened::Wgpu(d) => TrainEnv::Wgsl(WgslEnv::new(cfg, n, &d.device, d.max_binding)?),
@@ -473,7 +396,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
     std::fs::write(run_dir.join("config.toml"), cfg.to_toml())
         .map_err(|e| io(e, &run_dir.join("config.toml")))?;
     let csv_path = run_dir.join("metrics.csv");
-    let names = metric_names();
+    let names = crate::runlog::metrics::names();
     let new_csv = !csv_path.exists();
     let mut csv = std::fs::OpenOptions::new()
         .create(true)

@@ -330,7 +330,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
             Ok(())
         }
         Command::Plot { run, out } => {
-            let (h, rows) = shoal::report::figures::read_metrics(&run.join("metrics.csv"))?;
+            let (h, rows) = shoal::runlog::metrics::read(&run.join("metrics.csv"))?;
             let dir = out.unwrap_or_else(|| run.clone());
             std::fs::create_dir_all(&dir)
                 .map_err(|e| InputError::new(format!("{}: {e}", dir.display())))?;

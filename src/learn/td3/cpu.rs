@@ -16,7 +16,7 @@
 //! by position.
 
 use crate::sim::rng::{Key, Stream, normal};
-use crate::learn::td3::Td3Config;
+use crate::config::Td3Config;
 
 /// One fully connected ReLU network's parameters (see the module docs for the layout).
 #[derive(Clone, Debug, PartialEq)]

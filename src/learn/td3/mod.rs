@@ -12,6 +12,7 @@
 
 pub mod cpu;
 
+use crate::config::Td3Config;
 use std::collections::HashMap;
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
@@ -22,49 +23,6 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::sim::rng::{Key, Stream, normal};
 
-/// Hyper-parameters of one learner (Table 3 defaults).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Td3Config {
-    /// Hidden layer widths (default: [400, 300])
-    pub hidden: [usize; 2],
-    /// Actor learning rate (default: 1e-3)
-    pub actor_lr: f64,
-    /// Critic learning rate (default: 1e-4)
-    pub critic_lr: f64,
-    /// Discount γ (default: 0.99)
-    pub gamma: f32,
-    /// Polyak factor τ of the target update (default: 0.005)
-    pub tau: f32,
-    /// Critic updates per actor and target update (default: 2)
-    pub policy_delay: u32,
-    /// Standard deviation of the target-policy smoothing noise (default: 0.2)
-    pub target_noise: f32,
-    /// Clip of the target-policy smoothing noise (default: 0.5)
-    pub noise_clip: f32,
-    /// Mini-batch size (default: 256)
-    pub batch_size: usize,
-    /// Weight of a behaviour-cloning term on demonstration rows in the actor loss, TD3+BC style
-    /// (the Q term is then normalised by its mean magnitude); 0 = plain TD3 (default: 0.0)
-    pub bc_weight: f32,
-}
-
-impl Default for Td3Config {
-    fn default() -> Self {
-        Td3Config {
-            hidden: [400, 300],
-            actor_lr: 1e-3,
-            critic_lr: 1e-4,
-            gamma: 0.99,
-            tau: 0.005,
-            policy_delay: 2,
-            target_noise: 0.2,
-            noise_clip: 0.5,
-            batch_size: 256,
-            bc_weight: 0.0,
-        }
-    }
-}
 
 /// Input → hidden → hidden → output, ReLU between.
 #[derive(Module, Debug)]
