@@ -6,29 +6,7 @@
 use std::path::Path;
 
 mod common;
-use common::{assert_input_error, stderr, trainer};
-
-/// A fresh directory under the system temp dir, removed when dropped.
-struct TempDir(std::path::PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        let p = std::env::temp_dir().join(format!("shoal-cli-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        TempDir(p)
-    }
-
-    fn path(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+use common::{TempDir, assert_input_error, stderr, trainer};
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
     let p = dir.join(name);
@@ -50,7 +28,7 @@ fn rollout_runs_on_the_smoke_config() {
 
 #[test]
 fn simulate_writes_the_documented_csv() {
-    let dir = TempDir::new("1");
+    let dir = TempDir::new("cli-1");
     let actions = write(
         dir.path(),
         "a.csv",
@@ -88,7 +66,7 @@ fn simulate_writes_the_documented_csv() {
 
 #[test]
 fn config_typo_names_file_and_key() {
-    let dir = TempDir::new("2");
+    let dir = TempDir::new("cli-2");
     let cfg = write(dir.path(), "bad.toml", "[env]\nmax_step = 3\n");
     let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
     assert_input_error(&o, &["bad.toml", "env.max_step"]);
@@ -96,7 +74,7 @@ fn config_typo_names_file_and_key() {
 
 #[test]
 fn out_of_range_config_value_names_the_range() {
-    let dir = TempDir::new("3");
+    let dir = TempDir::new("cli-3");
     let cfg = write(dir.path(), "range.toml", "[obstacles]\ncount = 1000\n");
     let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
     assert_input_error(&o, &["range.toml", "obstacles.count", "[0, 64]"]);
@@ -106,7 +84,7 @@ fn out_of_range_config_value_names_the_range() {
 
 #[test]
 fn malformed_toml_and_missing_files_are_input_errors() {
-    let dir = TempDir::new("4");
+    let dir = TempDir::new("cli-4");
     let cfg = write(dir.path(), "broken.toml", "[env\nmax_steps = 3\n");
     assert_input_error(&trainer(&["rollout", "--config", &cfg]), &["broken.toml"]);
     assert_input_error(
@@ -121,7 +99,7 @@ fn malformed_toml_and_missing_files_are_input_errors() {
 
 #[test]
 fn bad_action_file_fails_without_touching_the_existing_output() {
-    let dir = TempDir::new("5");
+    let dir = TempDir::new("cli-5");
     let out = write(dir.path(), "keep.csv", "precious\n");
     let actions = write(dir.path(), "bad.csv", "1.0,8,0\n2.0,20,0\n");
     let o = trainer(&["simulate", "--actions", &actions, "--out", &out]);
@@ -133,7 +111,7 @@ fn bad_action_file_fails_without_touching_the_existing_output() {
 
 #[test]
 fn demonstrations_on_a_wgpu_device_are_an_input_error_before_any_run_directory() {
-    let dir = TempDir::new("guide");
+    let dir = TempDir::new("cli-guide");
     let cfg = write(
         dir.path(),
         "g.toml",
@@ -158,7 +136,7 @@ fn demonstrations_on_a_wgpu_device_are_an_input_error_before_any_run_directory()
 
 #[test]
 fn a_config_that_cannot_fit_in_memory_names_the_key_and_both_byte_counts() {
-    let dir = TempDir::new("mem");
+    let dir = TempDir::new("cli-mem");
     let cfg = write(
         dir.path(),
         "big.toml",
@@ -194,7 +172,7 @@ fn a_config_that_cannot_fit_in_memory_names_the_key_and_both_byte_counts() {
 
 #[test]
 fn over_long_arrays_and_tables_given_as_arrays_are_rejected_by_key() {
-    let dir = TempDir::new("shape");
+    let dir = TempDir::new("cli-shape");
     for (text, key, what) in [
         ("[train.td3]\nhidden = [64, 64, 64]\n", "train.td3.hidden", "invalid length 3"),
         ("[formation]\nleader_start = [250, 250, 999]\n", "formation.leader_start", "invalid length 3"),
@@ -233,7 +211,7 @@ fn scenario_error(dir: &Path, body: &str, must: &[&str]) {
 
 #[test]
 fn impossible_scenarios_are_one_line_naming_the_key_as_written() {
-    let dir = TempDir::new("scen");
+    let dir = TempDir::new("cli-scen");
     let d = dir.path();
     scenario_error(d, "name = \"a\"\ntarget = [250, 450]\nepisodes = 1000000000\n", &["`episodes`", "[1, 1000000]"]);
     scenario_error(d, "name = \"\"\ntarget = [250, 450]\n", &["`name`", "empty"]);
@@ -265,7 +243,7 @@ fn impossible_scenarios_are_one_line_naming_the_key_as_written() {
 
 #[test]
 fn simulate_bounds_its_step_and_length_and_rejects_a_segment_shorter_than_a_step() {
-    let dir = TempDir::new("simb");
+    let dir = TempDir::new("cli-simb");
     let ok = write(dir.path(), "ok.csv", "\u{feff}t_end,x_prop,rudder_deg\n1,5,0\n");
     let o = trainer(&["simulate", "--actions", &ok]);
     assert!(o.status.success(), "a BOM before the header: {}", stderr(&o));

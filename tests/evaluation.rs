@@ -15,14 +15,8 @@ use shoal::config::Td3Config;
 use shoal::learn::td3::Mlp;
 
 mod common;
-use common::{assert_input_error, stderr, trainer};
+use common::{TempDir, assert_input_error, stderr, trainer};
 
-fn temp(tag: &str) -> PathBuf {
-    let p = std::env::temp_dir().join(format!("shoal-eval-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&p);
-    std::fs::create_dir_all(&p).unwrap();
-    p
-}
 
 fn rec(events: u32, length: u32, path: f64, form: (f64, f64, u64)) -> EpisodeRecord {
     EpisodeRecord {
@@ -131,7 +125,7 @@ fn the_registry_reproduces_the_papers_figures_and_every_scenario_is_possible() {
 
 #[test]
 fn scenario_files_reject_unknown_keys_and_impossible_scenes() {
-    let dir = temp("scen");
+    let dir = TempDir::new("eval-scen");
     let w = |name: &str, text: &str| {
         let p = dir.join(name);
         std::fs::write(&p, text).unwrap();
@@ -159,7 +153,6 @@ fn scenario_files_reject_unknown_keys_and_impossible_scenes() {
     assert_input_error(&o, &["--scenario nope", "fig11"]);
     let o = trainer(&["eval", "--policy", dir.to_str().unwrap()]);
     assert_input_error(&o, &["not a policy folder"]);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -234,7 +227,7 @@ fn exported_policies_load_back_and_act_identically() {
         ..Td3Config::default()
     };
     let p = random_policy(&cfg, &device);
-    let dir = temp("export");
+    let dir = TempDir::new("eval-export");
     export(&p, &dir).unwrap();
     for f in [
         "leader.safetensors",
@@ -258,7 +251,6 @@ fn exported_policies_load_back_and_act_identically() {
     std::fs::write(dir.join("left.safetensors"), b"not a safetensors file").unwrap();
     let e = load(&dir, &device).err().expect("must fail").to_string();
     assert!(e.contains("left.safetensors"), "{e}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -342,7 +334,7 @@ fn check_png(bytes: &[u8]) -> Vec<u8> {
 
 #[test]
 fn eval_plots_write_labelled_png_and_svg_figures() {
-    let dir = temp("plots");
+    let dir = TempDir::new("eval-plots");
     let o = trainer(&[
         "eval",
         "--baseline",
@@ -373,7 +365,6 @@ fn eval_plots_write_labelled_png_and_svg_figures() {
     );
     let csv = std::fs::read_to_string(dir.join("delay_nav_baseline_trace.csv")).unwrap();
     assert!(csv.starts_with("t,L_x,L_y"));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -400,7 +391,7 @@ fn scenario_poses_every_row_and_keeps_its_obstacles() {
 
 #[test]
 fn a_run_exports_to_a_policy_folder_that_eval_and_plot_accept() {
-    let dir = temp("flow");
+    let dir = TempDir::new("eval-flow");
     let cfg = dir.join("tiny.toml");
     std::fs::write(
         &cfg,
@@ -477,7 +468,6 @@ fn a_run_exports_to_a_policy_folder_that_eval_and_plot_accept() {
     assert_input_error(&o, &["--policy and --baseline"]);
     let o = trainer(&["plot", "--run", dir.to_str().unwrap()]);
     assert_input_error(&o, &["metrics.csv"]);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Both shipped policies load and fly: approach 1 measured 94.9 % over 1 000 episodes and

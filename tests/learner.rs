@@ -9,6 +9,9 @@ use shoal::learn::replay::Replay;
 use shoal::config::Td3Config;
 use shoal::learn::td3::{Batch, Td3};
 
+mod common;
+use common::TempDir;
+
 fn bandit_batch(n: usize, policy: Option<&Td3>, noise: f32, device: &Device) -> (Batch, f32) {
     let s = Tensor::<2>::random([n, 2], Distribution::Uniform(-1.0, 1.0), device);
     let a = match policy {
@@ -278,10 +281,7 @@ fn checkpoints_round_trip_within_and_across_learner_engines() {
             let b = replay.sample(cfg.batch_size, a.key());
             a.update(&b);
         }
-        let dir = std::env::temp_dir().join(format!(
-            "shoal-ckpt-{}-{writer_burn}-{reader_burn}",
-            std::process::id()
-        ));
+        let dir = TempDir::new(&format!("ckpt-{writer_burn}-{reader_burn}"));
         a.save(&dir).unwrap();
         let mut b = make(reader_burn);
         b.load(&dir).unwrap();
@@ -319,7 +319,6 @@ fn checkpoints_round_trip_within_and_across_learner_engines() {
             far > 1e-3,
             "{case}: loaded actor within {far} of a fresh one"
         );
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }
 

@@ -12,46 +12,9 @@ use shoal::gpu::device::DeviceChoice;
 use shoal::eval::evaluate;
 use shoal::train::{RunOptions, new_learners, run};
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let p = std::env::temp_dir().join(format!("shoal-train-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&p);
-    std::fs::create_dir_all(&p).unwrap();
-    p
-}
+mod common;
+use common::{TempDir, small_task};
 
-/// A small task that a few thousand updates can improve: no obstacles, 30 s episodes, followers
-/// starting near their slots, the extended observation (followers see their own yaw rate, which
-/// the unstable yaw mode needs), small networks with a faster critic. Desired speed 2 m/s leaves
-/// a follower that gets ahead of its slot room to fall back (at 1.5 m/s it can only slow to
-/// 1.36 m/s); a quarter of the environments are flown by the classical baseline and the actor
-/// loss has the TD3+BC term on their rows (`train.guide_envs`, `train.td3.bc_weight`): plain TD3
-/// followers need far more than a test's budget (docs/RESULTS.md).
-fn small_task() -> Config {
-    let mut cfg = Config::default();
-    cfg.envs = 32;
-    cfg.observation = shoal::config::ObservationKind::Extended;
-    cfg.obstacles.count = 0;
-    cfg.obstacles.on_path = 0;
-    cfg.env.max_steps = 60;
-    cfg.env.randomize_start = true;
-    cfg.env.desired_speed = 2.0;
-    cfg.train.guide_envs = 8;
-    cfg.train.td3.bc_weight = 2.5;
-    cfg.train.steps = 1500;
-    cfg.train.learning_starts = 3000;
-    cfg.train.updates_per_step = 2;
-    cfg.train.log_every = 200;
-    cfg.train.checkpoint_every = 600;
-    cfg.train.eval_episodes = 128;
-    cfg.train.replay_size = 200_000;
-    cfg.train.ou_sigma = 0.2;
-    cfg.train.ou_sigma_max = 0.2;
-    cfg.train.td3.hidden = [64, 64];
-    cfg.train.td3.critic_lr = 1e-3;
-    cfg.train.td3.batch_size = 128;
-    cfg.train.td3.gamma = 0.9;
-    cfg
-}
 
 fn opts(root: &Path) -> RunOptions {
     RunOptions {
@@ -78,7 +41,7 @@ fn short_training_improves_the_leaders_and_followers_returns() {
         cfg.seed.wrapping_add(1_000_003),
     )
     .unwrap();
-    let root = temp_dir("learn");
+    let root = TempDir::new("train-learn");
     let after = run(&cfg, &opts(&root)).unwrap().eval;
     // Returns are negative (penalties); "improves by 25 %" = the penalty shrinks by a quarter.
     // Measured on seeds 0–2: leader −106 → −31…−34, left −81…−87 → −56…−60, right −80…−90 →
@@ -92,7 +55,6 @@ fn short_training_improves_the_leaders_and_followers_returns() {
             margin * 100.0
         );
     }
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 #[test]
@@ -105,7 +67,7 @@ fn run_directory_holds_config_metrics_events_and_checkpoints_and_resume_continue
     cfg.train.log_every = 40;
     cfg.train.checkpoint_every = 100;
     cfg.train.eval_episodes = 8;
-    let root = temp_dir("dir");
+    let root = TempDir::new("train-dir");
     let s = run(&cfg, &opts(&root)).unwrap();
     let d = &s.run_dir;
     let name = d.file_name().unwrap().to_string_lossy().to_string();
@@ -155,12 +117,11 @@ fn run_directory_holds_config_metrics_events_and_checkpoints_and_resume_continue
         csv.lines().last().unwrap().starts_with("160,")
             || csv.lines().last().unwrap().starts_with("180,")
     );
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 #[test]
 fn resume_without_a_checkpoint_is_an_input_error() {
-    let dir = temp_dir("nockpt");
+    let dir = TempDir::new("train-nockpt");
     let o = Command::new(env!("CARGO_BIN_EXE_trainer"))
         .args([
             "train",
@@ -177,12 +138,11 @@ fn resume_without_a_checkpoint_is_an_input_error() {
         err.contains("--resume") && err.contains("checkpoints/latest"),
         "{err}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
-    let root = temp_dir("sigint");
+    let root = TempDir::new("train-sigint");
     let cfg_path = root.join("c.toml");
     std::fs::write(&cfg_path, "envs = 8\n[train]\nsteps = 100000000\nlearning_starts = 0\nlog_every = 10\neval_episodes = 4\nreplay_size = 100000\n[train.td3]\nhidden = [32, 32]\nbatch_size = 32\n").unwrap();
     let child = Command::new(env!("CARGO_BIN_EXE_trainer"))
@@ -246,7 +206,6 @@ fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
         .find(|p| p.is_dir())
         .unwrap();
     assert!(run_dir.join("checkpoints/latest").exists());
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 #[test]
@@ -268,7 +227,7 @@ fn training_on_the_software_adapter_keeps_env_replay_and_learners_on_the_device(
     cfg.train.replay_size = 10_000;
     cfg.train.td3.hidden = [16, 16];
     cfg.train.td3.batch_size = 16;
-    let root = temp_dir("gpu");
+    let root = TempDir::new("train-gpu");
     let s = run(
         &cfg,
         &RunOptions {
@@ -294,7 +253,6 @@ fn training_on_the_software_adapter_keeps_env_replay_and_learners_on_the_device(
         last[q]
     );
     assert_eq!(s.eval.episodes, 4);
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 #[test]
@@ -308,7 +266,7 @@ fn same_seed_trains_the_same_policies_although_agents_update_in_parallel() {
     cfg.train.learning_starts = 400;
     cfg.train.log_every = 50;
     cfg.train.eval_episodes = 16;
-    let root = temp_dir("repro");
+    let root = TempDir::new("train-repro");
     let a = run(&cfg, &opts(&root)).unwrap();
     let b = run(&cfg, &opts(&root)).unwrap();
     // Debug strings, since NaN (no formation error after a 30 s episode) never equals itself.
@@ -342,7 +300,6 @@ fn same_seed_trains_the_same_policies_although_agents_update_in_parallel() {
         format!("{:?}", c.eval),
         "another seed, another run"
     );
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 #[test]
@@ -355,7 +312,7 @@ fn a_diverged_checkpoint_is_refused_by_resume_and_eval_naming_the_file_and_is_ke
     cfg.train.log_every = 10;
     cfg.train.checkpoint_every = 30;
     cfg.train.eval_episodes = 4;
-    let root = temp_dir("diverged");
+    let root = TempDir::new("train-diverged");
     let first = run(&cfg, &opts(&root)).unwrap();
     // Overwrite the leader actor's last parameter bytes (its output bias) with NaN bit patterns.
     let ckpt = first.run_dir.join("checkpoints/step_30");
@@ -394,7 +351,6 @@ fn a_diverged_checkpoint_is_refused_by_resume_and_eval_naming_the_file_and_is_ke
         err.contains("leader/actor.bpk: non-finite parameters (the leader actor diverged"),
         "{err}"
     );
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 /// The steps of every record of every TensorBoard file in `dir`, per file.
@@ -423,7 +379,7 @@ fn resume_after_a_kill_cuts_the_logs_back_to_the_checkpoint() {
     cfg.train.log_every = 40;
     cfg.train.checkpoint_every = 100;
     cfg.train.eval_episodes = 4;
-    let root = temp_dir("cut");
+    let root = TempDir::new("train-cut");
     let d = run(&cfg, &opts(&root)).unwrap().run_dir;
     // As if killed after the row of step 120 but before its checkpoint: latest is step_100, and a
     // torn half-row follows.
@@ -443,7 +399,6 @@ fn resume_after_a_kill_cuts_the_logs_back_to_the_checkpoint() {
     let old = after.iter().find(|(p, _)| *p == before[0].0).unwrap();
     assert!(old.1.iter().all(|s| *s <= 100), "old file cut at the checkpoint: {:?}", old.1);
     assert!(old.1.len() < before[0].1.len());
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 #[test]
@@ -456,7 +411,7 @@ fn a_second_writer_of_a_run_is_refused_while_the_first_holds_it() {
     cfg.train.log_every = 10;
     cfg.train.checkpoint_every = 20;
     cfg.train.eval_episodes = 2;
-    let root = temp_dir("lock");
+    let root = TempDir::new("train-lock");
     let d = run(&cfg, &opts(&root)).unwrap().run_dir;
     let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
     let held = shoal::runlog::rundir::lock(&d).unwrap();
@@ -468,12 +423,11 @@ fn a_second_writer_of_a_run_is_refused_while_the_first_holds_it() {
     assert_eq!(std::fs::read_to_string(d.join("metrics.csv")).unwrap(), csv, "nothing touched");
     drop(held);
     assert_eq!(run(&cfg, &RunOptions { resume: Some(d.clone()), ..opts(&root) }).unwrap().steps, 40);
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 #[test]
 fn ctrl_c_during_the_final_evaluation_stops_it_with_interrupted() {
-    let root = temp_dir("sigeval");
+    let root = TempDir::new("train-sigeval");
     let cfg_path = root.join("c.toml");
     std::fs::write(&cfg_path, "envs = 4\n[train]\nsteps = 2\nlearning_starts = 0\nlog_every = 1\neval_episodes = 100000\nreplay_size = 1000\n[train.td3]\nhidden = [16, 16]\nbatch_size = 16\n").unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_trainer"))
@@ -509,5 +463,4 @@ fn ctrl_c_during_the_final_evaluation_stops_it_with_interrupted() {
     assert!(t0.elapsed().as_secs() < 60, "stopped promptly");
     assert_eq!(status.code(), Some(130), "{seen:?} {rest:?}");
     assert!(rest.iter().any(|l| l.contains("interrupted: Ctrl-C during the evaluation")), "{rest:?}");
-    let _ = std::fs::remove_dir_all(&root);
 }

@@ -25,3 +25,76 @@ pub fn assert_input_error(o: &Output, must_contain: &[&str]) {
         assert!(err.contains(s), "`{s}` missing from: {err}");
     }
 }
+
+/// A fresh directory under the system temp dir (named by `tag` and the process id), removed when
+/// dropped; it derefs to its path.
+pub struct TempDir(std::path::PathBuf);
+
+impl TempDir {
+    /// Creates (or empties) `shoal-<tag>-<pid>` in the temp dir.
+    pub fn new(tag: &str) -> TempDir {
+        let p = std::env::temp_dir().join(format!("shoal-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+
+    /// Its path.
+    pub fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl std::ops::Deref for TempDir {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for TempDir {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A small task that a few thousand updates can improve: no obstacles, 30 s episodes, followers
+/// starting near their slots, the extended observation (followers see their own yaw rate, which
+/// the unstable yaw mode needs), small networks with a faster critic. Desired speed 2 m/s leaves
+/// a follower that gets ahead of its slot room to fall back (at 1.5 m/s it can only slow to
+/// 1.36 m/s); a quarter of the environments are flown by the classical baseline and the actor
+/// loss has the TD3+BC term on their rows (`train.guide_envs`, `train.td3.bc_weight`): plain TD3
+/// followers need far more than a test's budget (docs/RESULTS.md).
+pub fn small_task() -> shoal::config::Config {
+    let mut cfg = shoal::config::Config::default();
+    cfg.envs = 32;
+    cfg.observation = shoal::config::ObservationKind::Extended;
+    cfg.obstacles.count = 0;
+    cfg.obstacles.on_path = 0;
+    cfg.env.max_steps = 60;
+    cfg.env.randomize_start = true;
+    cfg.env.desired_speed = 2.0;
+    cfg.train.guide_envs = 8;
+    cfg.train.td3.bc_weight = 2.5;
+    cfg.train.steps = 1500;
+    cfg.train.learning_starts = 3000;
+    cfg.train.updates_per_step = 2;
+    cfg.train.log_every = 200;
+    cfg.train.checkpoint_every = 600;
+    cfg.train.eval_episodes = 128;
+    cfg.train.replay_size = 200_000;
+    cfg.train.ou_sigma = 0.2;
+    cfg.train.ou_sigma_max = 0.2;
+    cfg.train.td3.hidden = [64, 64];
+    cfg.train.td3.critic_lr = 1e-3;
+    cfg.train.td3.batch_size = 128;
+    cfg.train.td3.gamma = 0.9;
+    cfg
+}
+
