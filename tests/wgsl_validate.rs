@@ -1,8 +1,9 @@
-//! Every shader parses and validates with naga — no adapter needed — and the WGSL `Params` struct
+//! Every shader parses and validates with naga — no adapter needed — the WGSL `Params` struct
 //! has exactly the fields, order and size of the host's `GpuParams`, so the uploaded bytes mean
-//! the same on both sides.
+//! the same on both sides, and the constants both sides use are the Rust ones, defined once.
 
-use shoal::gpu::wgsl_env::{GPU_PARAMS_BYTES, Kernel, WORKGROUP, render};
+use shoal::gpu::kernels::{Kernel, WORKGROUP, render, shared_constants};
+use shoal::gpu::wgsl_env::GPU_PARAMS_BYTES;
 
 fn module(kernel: Kernel) -> naga::Module {
     let text = render(kernel, WORKGROUP);
@@ -77,5 +78,54 @@ fn wgsl_params_match_gpu_params_field_for_field() {
             mb.name.as_deref().unwrap()
         );
         end += layouter[mb.ty].size;
+    }
+}
+
+/// The constants the kernels share with the CPU reference come from the Rust definitions (one
+/// place), with the Rust values, and no shader file defines them again.
+#[test]
+fn shared_constants_are_the_rust_values_and_defined_only_once() {
+    use shoal::sim::env::{OBSTACLE_TRIES, event};
+    use shoal::sim::reward::{TERMS, term};
+    use shoal::sim::rng::Stream;
+    let m = module(Kernel::Step);
+    let value = |name: &str| -> u32 {
+        let (_, c) = m
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("const {name} in the step kernel"));
+        match &m.global_expressions[c.init] {
+            naga::Expression::Literal(naga::Literal::U32(v)) => *v,
+            other => panic!("{name}: {other:?}"),
+        }
+    };
+    assert_eq!(value("MAX_VEHICLES") as usize, shoal::config::MAX_VEHICLES);
+    assert_eq!(value("MAX_SLOTS") as usize, shoal::config::MAX_SLOTS);
+    assert_eq!(value("OBSTACLE_TRIES"), OBSTACLE_TRIES);
+    assert_eq!(value("NUM_TERMS") as usize, TERMS.len());
+    assert_eq!(value("T_RUDDER_CHANGE") as usize, term::RUDDER_CHANGE);
+    assert_eq!(value("T_SPEED") as usize, term::SPEED);
+    assert_eq!(value("EV_NONFINITE"), event::NONFINITE);
+    assert_eq!(value("EV_TIME_LIMIT"), event::TIME_LIMIT);
+    assert_eq!(value("STREAM_EXPLORATION"), Stream::Exploration as u32);
+    assert_eq!(value("STREAM_NAV"), Stream::NavError as u32);
+    // Each generated name appears once in the generated block and in no shader file.
+    let generated = shared_constants();
+    for line in generated.lines().filter(|l| l.starts_with("const ")) {
+        let name = line[6..].split(':').next().unwrap();
+        for (file, text) in [
+            ("params", shoal::gpu::kernels::PARAMS_WGSL),
+            ("rng", shoal::gpu::kernels::RNG_WGSL),
+            ("common", shoal::gpu::kernels::COMMON_WGSL),
+            ("env", shoal::gpu::kernels::ENV_WGSL),
+            ("ou_noise", shoal::gpu::kernels::OU_WGSL),
+            ("probe", shoal::gpu::kernels::PROBE_WGSL),
+        ] {
+            assert!(
+                !text.contains(&format!("const {name}:")),
+                "{file}.wgsl defines {name} again"
+            );
+        }
     }
 }

@@ -34,6 +34,7 @@ use crate::learn::policy::Policy;
 use crate::eval::scenario::Scenario;
 use crate::learn::td3::Td3;
 use crate::config::{ROLES, role_of};
+use crate::gpu::launch::host;
 use crate::learn::roles::act_roles;
 use crate::gpu::wgsl_env::WgslEnv;
 
@@ -340,7 +341,6 @@ fn actions(
             dev,
         )
     };
-    let host = |t: Tensor<2>| t.into_data().as_slice::<f32>().expect("f32").to_vec();
     match ctl {
         Controller::Td3(agents, dev) => {
             host(act_roles(&|r, x| agents[r].act(x), cfg, p, &tensor(dev)))

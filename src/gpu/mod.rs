@@ -3,7 +3,11 @@
 //! twin of the same name in `crate::sim`.
 //!
 //! - [`device`]: `--device auto|gpu|software|cpu`, adapters and their limits.
-//! - [`wgsl_env`]: the WGSL environment, its kernels and their launches.
+//! - [`kernels`]: the shader sources and the constants they share with the CPU reference.
+//! - [`launch`]: one kernel-launch path and one host-readback helper.
+//! - [`wgsl_env`]: the WGSL environment.
 
 pub mod device;
+pub mod kernels;
+pub mod launch;
 pub mod wgsl_env;

@@ -11,10 +11,8 @@
 //! step) are stored as exact `f32`. Outputs are fresh buffers every step, all `f32`:
 //! `done` holds `[terminated, truncated, events, episode_length]` per row.
 
-use burn::backend::Wgpu;
-use burn::backend::wgpu::{CubeDim, CubeTensor, KernelSource, SourceKernel, SourceTemplate};
-use burn::cubecl::{CubeCount, prelude::KernelId, server::KernelArguments};
-use burn::tensor::{DType, Device, Shape, Tensor, TensorData};
+use burn::backend::wgpu::CubeTensor;
+use burn::tensor::{Device, Tensor, TensorData};
 use bytemuck::{Pod, Zeroable};
 
 use crate::config::{Config, MAX_VEHICLES, ObservationKind};
@@ -22,69 +20,8 @@ use crate::sim::env::{EnvParams, RowState, StepOutput};
 use crate::error::InputError;
 use crate::sim::reward::NUM_TERMS;
 use crate::sim::vehicle::Coefficients;
-
-/// `shaders/params.wgsl`.
-pub const PARAMS_WGSL: &str = include_str!("shaders/params.wgsl");
-/// `shaders/rng.wgsl`.
-pub const RNG_WGSL: &str = include_str!("shaders/rng.wgsl");
-/// `shaders/common.wgsl`.
-pub const COMMON_WGSL: &str = include_str!("shaders/common.wgsl");
-/// `shaders/env.wgsl`.
-pub const ENV_WGSL: &str = include_str!("shaders/env.wgsl");
-
-/// `shaders/ou_noise.wgsl`.
-pub const OU_WGSL: &str = include_str!("shaders/ou_noise.wgsl");
-/// `shaders/probe.wgsl` (test kernel: raw generator draws).
-pub const PROBE_WGSL: &str = include_str!("shaders/probe.wgsl");
-
-/// Invocations per workgroup (≤ 256 for portability, see DESIGN.md).
-pub const WORKGROUP: u32 = 64;
-
-/// Which entry point a kernel runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Kernel {
-    /// Reset every row with the step key in `stepinfo[0]`; write `obs` and `final_obs`.
-    Reset,
-    /// One decision of every row with same-step auto-reset.
-    Step,
-    /// Test kernel: generator draws for a list of keys (`probe_draws`).
-    Probe,
-    /// Ornstein–Uhlenbeck exploration noise on actions (`crate::learn::noise::OuDevice`).
-    OuNoise,
-}
-
-/// The complete WGSL text of a kernel (what runs, and what the naga test validates).
-pub fn render(kernel: Kernel, wg: u32) -> String {
-    let body = match kernel {
-        Kernel::Reset => "reset_row(key);\n    observe(key, false);\n    observe(key, true);",
-        Kernel::Step => "step_row(key);",
-        Kernel::Probe => return format!("{RNG_WGSL}\n{PROBE_WGSL}"),
-        Kernel::OuNoise => return format!("{RNG_WGSL}\n{OU_WGSL}"),
-    };
-    format!("{PARAMS_WGSL}\n{RNG_WGSL}\n{COMMON_WGSL}\n{ENV_WGSL}")
-        .replace("{{ wg }}", &wg.to_string())
-        .replace("{{ kernel }}", body)
-}
-
-/// A kernel of ours as burn's compute client launches it.
-pub(crate) struct EnvKernel {
-    pub(crate) kernel: Kernel,
-    pub(crate) wg: u32,
-}
-
-impl KernelSource for EnvKernel {
-    fn source(&self) -> SourceTemplate {
-        SourceTemplate::new(render(self.kernel, self.wg))
-    }
-
-    fn id(&self) -> KernelId {
-        KernelId::new::<Self>().info((self.kernel, self.wg))
-    }
-
-    fn lang(&self) -> &'static str {
-        "wgsl"
-    }
-}
+use crate::gpu::kernels::{Kernel, WORKGROUP};
+use crate::gpu::launch::{bytes, empty, host, launch, primitive, tensor};
 
 /// Offsets within one row's state slice, in `f32`s.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -369,10 +306,6 @@ pub struct WgslEnv {
     template: RowState,
 }
 
-pub(crate) fn primitive(t: Tensor<1>) -> CubeTensor {
-    t.try_into_primitive::<Wgpu>()
-        .unwrap_or_else(|_| panic!("tensor is not on a wgpu device"))
-}
 
 impl WgslEnv {
     /// `n` formations under `cfg` on `device` (a wgpu device), reset with step key 0.
@@ -406,7 +339,7 @@ impl WgslEnv {
         }
         let state = primitive(Tensor::<1>::zeros([n * layout.stride], device));
         let g = GpuParams::new(&params, &layout);
-        let gpu_params = bytes_tensor(&state, bytemuck::bytes_of(&g));
+        let gpu_params = bytes(&state, bytemuck::bytes_of(&g));
         let template = RowState {
             veh: vec![[0.0; 6]; params.nveh],
             nav: vec![[0.0; 3]; params.nveh],
@@ -457,7 +390,7 @@ impl WgslEnv {
     pub fn set_obstacles_active(&mut self, on: bool) {
         self.params.obstacles_active = on;
         let g = GpuParams::new(&self.params, &self.layout);
-        self.gpu_params = bytes_tensor(&self.state, bytemuck::bytes_of(&g));
+        self.gpu_params = bytes(&self.state, bytemuck::bytes_of(&g));
     }
 
     /// Resets every row with step key 0.
@@ -504,84 +437,66 @@ impl WgslEnv {
 
     /// The device.
     pub fn device(&self) -> Device {
-        Tensor::<1>::from_primitive::<Wgpu>(self.state.clone()).device()
+        tensor(self.state.clone()).device()
     }
 
     fn launch(&self, kernel: Kernel, actions: &CubeTensor) -> DeviceOutput {
         let s = &self.state;
-        let c = s.client.clone();
-        let n = self.n;
-        let p = &self.params;
-        let alloc = |len: usize| {
-            let len = len.max(1);
-            CubeTensor::new_contiguous(
-                c.clone(),
-                s.device.clone(),
-                Shape::new([len]),
-                c.empty(len * 4),
-                DType::F32,
-            )
-        };
-        let obs = alloc(n * p.obs_row);
-        let final_obs = alloc(n * p.obs_row);
-        let reward = alloc(n * p.nveh);
-        let terms = alloc(n * p.nveh * NUM_TERMS);
-        let done = alloc(n * 4);
-        let episode_return = alloc(n * p.nveh);
-        let stepinfo = bytes_tensor(s, bytemuck::cast_slice(&[self.step, n as u32, 0, 0]));
-        c.launch(
-            Box::new(SourceKernel::new(
-                EnvKernel {
-                    kernel,
-                    wg: WORKGROUP,
-                },
-                CubeDim::new_1d(WORKGROUP),
-            )),
-            CubeCount::Static((n as u32).div_ceil(WORKGROUP).max(1), 1, 1),
-            KernelArguments::new().with_buffers(vec![
-                self.gpu_params.handle.clone().binding(),
-                stepinfo.handle.clone().binding(),
-                s.handle.clone().binding(),
-                actions.handle.clone().binding(),
-                obs.handle.clone().binding(),
-                final_obs.handle.clone().binding(),
-                reward.handle.clone().binding(),
-                terms.handle.clone().binding(),
-                done.handle.clone().binding(),
-                episode_return.handle.clone().binding(),
-            ]),
+        let (n, p) = (self.n, &self.params);
+        let obs = empty(s, n * p.obs_row);
+        let final_obs = empty(s, n * p.obs_row);
+        let reward = empty(s, n * p.nveh);
+        let terms = empty(s, n * p.nveh * NUM_TERMS);
+        let done = empty(s, n * 4);
+        let episode_return = empty(s, n * p.nveh);
+        let stepinfo = bytes(s, bytemuck::cast_slice(&[self.step, n as u32, 0, 0]));
+        launch(
+            kernel,
+            WORKGROUP,
+            n,
+            &[
+                &self.gpu_params,
+                &stepinfo,
+                s,
+                actions,
+                &obs,
+                &final_obs,
+                &reward,
+                &terms,
+                &done,
+                &episode_return,
+            ],
         );
-        let t = |x: CubeTensor| Tensor::<1>::from_primitive::<Wgpu>(x);
         DeviceOutput {
-            obs: t(obs),
-            final_obs: t(final_obs),
-            reward: t(reward),
-            terms: t(terms),
-            done: t(done),
-            episode_return: t(episode_return),
+            obs: tensor(obs),
+            final_obs: tensor(final_obs),
+            reward: tensor(reward),
+            terms: tensor(terms),
+            done: tensor(done),
+            episode_return: tensor(episode_return),
         }
     }
 
     /// Copies the last outputs to the host in the CPU reference's format.
     pub fn read_output(&self) -> StepOutput {
         let o = self.output();
-        let done = host(&o.done);
+        let done = host(o.done.clone());
         StepOutput {
-            obs: host(&o.obs),
-            final_obs: host(&o.final_obs),
-            reward: host(&o.reward),
-            terms: host(&o.terms),
+            obs: host(o.obs.clone()),
+            final_obs: host(o.final_obs.clone()),
+            reward: host(o.reward.clone()),
+            terms: host(o.terms.clone()),
             terminated: done.chunks(4).map(|d| d[0] != 0.0).collect(),
             truncated: done.chunks(4).map(|d| d[1] != 0.0).collect(),
             events: done.chunks(4).map(|d| d[2] as u32).collect(),
-            episode_return: host(&o.episode_return),
+            episode_return: host(o.episode_return.clone()),
             episode_length: done.chunks(4).map(|d| d[3] as u32).collect(),
         }
     }
 
     /// Copies every row's state to the host.
     pub fn read_rows(&self) -> Vec<RowState> {
-        let data = host(&Tensor::<1>::from_primitive::<Wgpu>(self.state.clone()));
+        let data = host(tensor(self.state.clone()));
         data.chunks(self.layout.stride)
             .map(|c| self.layout.unpack(c, &self.template))
             .collect()
@@ -602,7 +517,7 @@ impl WgslEnv {
 
     /// Blocks until the device has finished all queued work (for timing).
     pub fn sync(&self) {
-        let _ = host(&self.output().done.clone().slice([0..1]));
+        let _ = host(self.output().done.clone().slice([0..1]));
     }
 }
 
@@ -610,51 +525,13 @@ impl WgslEnv {
 /// returns `[draw_u32, uniform01 bits, normal bits, uniform_range(-3, 5) bits]`.
 pub fn probe_draws(device: &Device, keys: &[[u32; 6]]) -> Vec<[u32; 4]> {
     let like = primitive(Tensor::<1>::zeros([1], device));
-    let c = like.client.clone();
-    let key_buf = bytes_tensor(&like, bytemuck::cast_slice(keys));
+    let key_buf = bytes(&like, bytemuck::cast_slice(keys));
     let n = keys.len();
-    let out = CubeTensor::new_contiguous(
-        c.clone(),
-        like.device.clone(),
-        Shape::new([4 * n]),
-        c.empty(16 * n),
-        DType::F32,
-    );
-    c.launch(
-        Box::new(SourceKernel::new(
-            EnvKernel {
-                kernel: Kernel::Probe,
-                wg: 64,
-            },
-            CubeDim::new_1d(64),
-        )),
-        CubeCount::Static((n as u32).div_ceil(64), 1, 1),
-        KernelArguments::new().with_buffers(vec![
-            key_buf.handle.clone().binding(),
-            out.handle.clone().binding(),
-        ]),
-    );
-    let data = Tensor::<1>::from_primitive::<Wgpu>(out).into_data();
+    let out = empty(&like, 4 * n);
+    launch(Kernel::Probe, 64, n, &[&key_buf, &out]);
+    let data = tensor(out).into_data();
     let words: &[u32] = bytemuck::cast_slice(data.as_bytes());
     words.chunks(4).map(|w| [w[0], w[1], w[2], w[3]]).collect()
 }
 
-/// A small device buffer holding raw bytes (parameters, step info), as a `u32`-sized tensor.
-pub(crate) fn bytes_tensor(like: &CubeTensor, bytes: &[u8]) -> CubeTensor {
-    let c = &like.client;
-    CubeTensor::new_contiguous(
-        c.clone(),
-        like.device.clone(),
-        Shape::new([bytes.len() / 4]),
-        c.create_from_slice(bytes),
-        DType::F32,
-    )
-}
 
-pub(crate) fn host(t: &Tensor<1>) -> Vec<f32> {
-    t.clone()
-        .into_data()
-        .as_slice::<f32>()
-        .expect("f32 tensor")
-        .to_vec()
-}

@@ -7,13 +7,13 @@
 //! (`shaders/ou_noise.wgsl`, twin function `ou_step`). Draws: stream `Exploration`, keyed by
 //! `(seed, row, step)`, index = action component.
 
-use burn::backend::Wgpu;
-use burn::backend::wgpu::{CubeDim, CubeTensor, SourceKernel};
-use burn::cubecl::{CubeCount, server::KernelArguments};
-use burn::tensor::{DType, Device, Shape, Tensor, TensorData};
+
+use burn::backend::wgpu::CubeTensor;
+use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::sim::rng::{Key, Stream, normal};
-use crate::gpu::wgsl_env::{EnvKernel, Kernel, bytes_tensor, primitive};
+use crate::gpu::kernels::Kernel;
+use crate::gpu::launch::{bytes, empty, host, launch, primitive, tensor};
 
 /// One OU update. Twin: `ou_step`.
 #[inline]
@@ -130,7 +130,6 @@ impl OuDevice {
         let policy = burn::backend::wgpu::into_contiguous(primitive(policy));
         let done = burn::backend::wgpu::into_contiguous(primitive(done));
         let s = &self.state;
-        let c = s.client.clone();
         let words: [u32; 8] = [
             self.seed as u32,
             (self.seed >> 32) as u32,
@@ -141,38 +140,20 @@ impl OuDevice {
             self.mu.to_bits(),
             0,
         ];
-        let params = bytes_tensor(s, bytemuck::cast_slice(&words));
-        let out = CubeTensor::new_contiguous(
-            c.clone(),
-            s.device.clone(),
-            Shape::new([n]),
-            c.empty(n * 4),
-            DType::F32,
+        let params = bytes(s, bytemuck::cast_slice(&words));
+        let out = empty(s, n);
+        launch(
+            Kernel::OuNoise,
+            64,
+            n,
+            &[&params, s, &policy, &self.sigma, &done, &out],
         );
-        c.launch(
-            Box::new(SourceKernel::new(
-                EnvKernel {
-                    kernel: Kernel::OuNoise,
-                    wg: 64,
-                },
-                CubeDim::new_1d(64),
-            )),
-            CubeCount::Static((n as u32).div_ceil(64).max(1), 1, 1),
-            KernelArguments::new().with_buffers(vec![
-                params.handle.clone().binding(),
-                s.handle.clone().binding(),
-                policy.handle.clone().binding(),
-                self.sigma.handle.clone().binding(),
-                done.handle.clone().binding(),
-                out.handle.clone().binding(),
-            ]),
-        );
-        Tensor::<1>::from_primitive::<Wgpu>(out)
+        tensor(out)
     }
 
     /// The current noise, copied to the host.
     pub fn read_state(&self) -> Vec<f32> {
-        crate::gpu::wgsl_env::host(&Tensor::<1>::from_primitive::<Wgpu>(self.state.clone()))
+        host(tensor(self.state.clone()))
     }
 }
 

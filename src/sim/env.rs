@@ -43,7 +43,7 @@ pub mod event {
 }
 
 /// Sub-ranges of the reset stream's draw indices (`purpose << 16 | local`).
-mod reset_index {
+pub(crate) mod reset_index {
     pub const TARGET: u32 = 0;
     pub const START: u32 = 1 << 16;
     pub const OBSTACLE: u32 = 2 << 16;

@@ -25,7 +25,8 @@ use crate::learn::replay::Replay;
 use crate::sim::reward::NUM_TERMS;
 use crate::learn::td3::{Batch, Td3, UpdateStats};
 use crate::runlog::tensorboard::EventWriter;
-use crate::gpu::wgsl_env::{WgslEnv, host};
+use crate::gpu::launch::host;
+use crate::gpu::wgsl_env::WgslEnv;
 
 /// How a run is started.
 #[derive(Clone, Debug)]
@@ -115,7 +116,7 @@ impl TrainEnv {
         let nveh = p.nveh;
         let (obs, final_obs, reward, terms, done, ret) = match self {
             TrainEnv::Cpu(e) => {
-                let a = actions.into_data().as_slice::<f32>().expect("f32").to_vec();
+                let a = host(actions);
                 let n = e.len();
                 let o = e.step(&a);
                 // A NaN or infinity in what the learners will store: name where it came from.
@@ -162,10 +163,10 @@ impl TrainEnv {
                 let n = e.len();
                 let o = e.step(actions.reshape([n * nveh * 2])).clone();
                 // One read-back per step (the flags); the returns only when an episode ended.
-                let done = host(&o.done);
+                let done = host(o.done.clone());
                 let ended = done.chunks(4).any(|d| d[0] != 0.0 || d[1] != 0.0);
                 let ret = if ended {
-                    host(&o.episode_return)
+                    host(o.episode_return.clone())
                 } else {
                     vec![0.0; n * nveh]
                 };
@@ -238,7 +239,7 @@ impl Noise {
                 let ended = prev
                     .as_ref()
                     .map_or(vec![true; n], |s| s.ended_rows.clone());
-                let p = policy.into_data().as_slice::<f32>().expect("f32").to_vec();
+                let p = host(policy);
                 tensor2(ou.apply(step, &p, &ended), n, m, device)
             }
             Noise::Device(ou) => {
@@ -477,7 +478,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
             // A diverged actor puts NaN into the physics: when the step fails, say which network
             // it was, not only which environment went non-finite (read back only on failure).
             Err(e) => {
-                let host = crate::gpu::wgsl_env::host(&actions.reshape([-1]));
+                let host = host(actions.clone().reshape([-1]));
                 let Some(k) = host.iter().position(|x| !x.is_finite()) else {
                     return Err(e);
                 };
@@ -735,7 +736,7 @@ fn interval_values(iv: &Interval, cfg: &Config, secs: f64, n: usize) -> Vec<f64>
     let terms = iv
         .terms
         .clone()
-        .map(|t| t.into_data().as_slice::<f32>().expect("f32").to_vec());
+        .map(host);
     let nveh = cfg.num_vehicles();
     for r in 0..3 {
         let mean = |s: f64, c: u64| if c > 0 { s / c as f64 } else { f64::NAN };

@@ -1,8 +1,7 @@
 // shoal — WGSL twins of src/vehicle.rs, src/geometry.rs and src/reward.rs (needs rng.wgsl for the
 // constants and params.wgsl + a `params` binding). Every function has a Rust twin of the same name
-// and keeps its order of operations; the host joins the files (`wgsl_env::render`).
-
-const MAX_SLOTS: u32 = 8u;
+// and keeps its order of operations; the host joins the files (`kernels::render`).
+// Generated constants (gpu::kernels::shared_constants): MAX_SLOTS, NUM_TERMS, T_*, COLLINEAR_SIN.
 
 // ── vehicle.rs ───────────────────────────────────────────────────────────────────────────────
 struct State6 {
@@ -76,7 +75,6 @@ fn rk4_step(st: State6, x_prop: f32, delta_r: f32, vc: f32, beta_c: f32, dt: f32
 }
 
 // ── geometry.rs ──────────────────────────────────────────────────────────────────────────────
-const COLLINEAR_SIN: f32 = 1e-6;
 
 fn wrap_pi(a: f32) -> f32 {
     return a - TAU * floor((a + PI) / TAU);
@@ -130,18 +128,6 @@ fn circumcircle(a: vec2<f32>, b: vec2<f32>, c: vec2<f32>) -> vec3<f32> {
 }
 
 // ── reward.rs ────────────────────────────────────────────────────────────────────────────────
-const NUM_TERMS: u32 = 11u;
-const T_TARGET: u32 = 0u;
-const T_OBSTACLE: u32 = 1u;
-const T_COLLISION_AVOID: u32 = 2u;
-const T_THRUST: u32 = 3u;
-const T_RUDDER: u32 = 4u;
-const T_DISTANCE: u32 = 5u;
-const T_ANGLE: u32 = 6u;
-const T_GOAL: u32 = 7u;
-const T_FAILURE: u32 = 8u;
-const T_SPEED: u32 = 9u;
-const T_RUDDER_CHANGE: u32 = 10u;
 
 fn rudder_change(delta: f32, delta_prev: f32, delta_max: f32) -> f32 {
     return -abs(delta - delta_prev) / (2.0 * delta_max);

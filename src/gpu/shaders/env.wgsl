@@ -1,5 +1,5 @@
 // shoal — WGSL twin of src/env.rs: one invocation steps (or resets) one formation.
-// Appended to params.wgsl + common.wgsl by the host (`wgsl_env::render`), which fills in the
+// Appended to params.wgsl + common.wgsl by the host (`kernels::render`), which fills in the
 // workgroup size and the entry point's body (reset or step).
 // Bindings follow the argument order of `WgslEnv::launch` (src/wgsl_env.rs); all read_write
 // (burn's pooled buffers conflict with read-only bindings).
@@ -8,6 +8,7 @@
 // Without a twin (row layout plumbing, or a Rust closure): load_row, store_row, obstacle, ring_at,
 // ring_get, ring_put, ring_ago (`ago`), clear_of (`clear`), push, push_bearings, is_finite
 // (`f32::is_finite`), row_key.
+// Generated constants (gpu::kernels::shared_constants): EV_*, RI_*, OBSTACLE_TRIES, MAX_VEHICLES.
 
 @group(0) @binding(0) var<storage, read_write> params: Params;
 @group(0) @binding(1) var<storage, read_write> stepinfo: array<u32>;   // [step k, n_rows, 0, 0]
@@ -19,21 +20,6 @@
 @group(0) @binding(7) var<storage, read_write> terms_out: array<f32>;  // n × nveh × NUM_TERMS
 @group(0) @binding(8) var<storage, read_write> done: array<f32>;       // n × 4: terminated, truncated, events, length
 @group(0) @binding(9) var<storage, read_write> ep_ret_out: array<f32>; // n × nveh
-
-const EV_REACHED: u32 = 1u;
-const EV_OBSTACLE_COLLISION: u32 = 2u;
-const EV_AUV_COLLISION: u32 = 4u;
-const EV_LEFT_ARENA: u32 = 8u;
-const EV_TIME_LIMIT: u32 = 16u;
-const EV_NONFINITE: u32 = 32u;
-
-const RI_TARGET: u32 = 0u;
-const RI_START: u32 = 65536u;
-const RI_OBSTACLE: u32 = 131072u;
-const RI_CURRENT: u32 = 196608u;
-const RI_NAV: u32 = 262144u;
-const OBSTACLE_TRIES: u32 = 32u;
-const MAX_VEHICLES: u32 = 16u;
 
 // The row being worked on (RowState's scalar and per-vehicle parts; ring, obstacles, returns and
 // the previous rudder commands stay in `state`).

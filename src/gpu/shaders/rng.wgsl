@@ -1,15 +1,9 @@
 // shoal — WGSL twin of src/rng.rs: the counter-based generator, bit-exact on the integer draws.
 // Stand-alone (no bindings), so every kernel can include it.
+// Generated constants (gpu::kernels::shared_constants): PAIR_BIT, STREAM_*.
 
 const PI: f32 = 3.14159265358979323846;
 const TAU: f32 = 6.28318530717958647692;
-const PAIR_BIT: u32 = 0x80000000u;
-
-const STREAM_RESET: u32 = 1u;
-const STREAM_CURRENT: u32 = 2u;
-const STREAM_DELAY: u32 = 3u;
-const STREAM_NAV: u32 = 4u;
-const STREAM_EXPLORATION: u32 = 5u;
 
 struct Key {
     seed_lo: u32,

@@ -13,6 +13,7 @@
 pub mod cpu;
 
 use crate::config::Td3Config;
+use crate::gpu::launch::host;
 use std::collections::HashMap;
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
@@ -624,13 +625,6 @@ fn load_adam(
     })
 }
 
-/// A 2-d tensor's values, row-major, on the host.
-fn host(t: Tensor<2>) -> Vec<f32> {
-    t.into_data()
-        .convert::<f32>()
-        .try_into_vec::<f32>()
-        .expect("f32 tensor")
-}
 
 impl BurnParts {
     fn update(
