@@ -88,6 +88,12 @@ pub struct EnvParams {
     pub obs_offset: Vec<usize>,
     /// Sum of `obs_dim`.
     pub obs_row: usize,
+    /// One-decision correlation `φ = exp(−h / T)` of the current's Gauss–Markov processes.
+    pub cur_phi: f32,
+    /// One-decision correlation of the navigation errors.
+    pub nav_phi: f32,
+    /// `F(max)` of the Rayleigh delay law (its mode as σ), the truncation's share of the mass.
+    pub delay_fmax: f32,
     /// Whether new episodes get obstacles (false during the first phase of a curriculum, paper
     /// §5.3: formation keeping first, obstacles later). Set with `set_obstacles_active`.
     pub obstacles_active: bool,
@@ -138,6 +144,12 @@ impl EnvParams {
             obs_dim,
             obs_offset,
             obs_row: acc,
+            cur_phi: (-cfg.env.decision_interval / cfg.current.time_constant).exp(),
+            nav_phi: (-cfg.env.decision_interval / cfg.nav_error.time_constant).exp(),
+            delay_fmax: {
+                let (max, sigma) = (cfg.delay.max, cfg.delay.mode);
+                1.0 - (-(max * max) / (2.0 * sigma * sigma)).exp()
+            },
             obstacles_active: true,
         })
     }
@@ -793,10 +805,9 @@ pub fn gauss_markov_step(x: f32, mean: f32, phi: f32, sigma: f32, z: f32) -> f32
 /// decision interval. Twin: `update_disturbances`.
 fn update_disturbances(p: &EnvParams, key: Key, row: &mut RowState) {
     let cfg = &p.cfg;
-    let h = cfg.env.decision_interval;
     let c = &cfg.current;
     if c.enabled {
-        let phi = (-h / c.time_constant).exp();
+        let phi = p.cur_phi;
         let (s0, s1) = (c.speed_range[0], c.speed_range[1]);
         let (d0, d1) = (
             c.direction_range_deg[0].to_radians(),
@@ -817,7 +828,7 @@ fn update_disturbances(p: &EnvParams, key: Key, row: &mut RowState) {
     }
     let ne = &cfg.nav_error;
     if ne.enabled {
-        let phi = (-h / ne.time_constant).exp();
+        let phi = p.nav_phi;
         let sig = [ne.sigma_xy, ne.sigma_xy, ne.sigma_psi_deg.to_radians()];
         for v in 0..p.nveh {
             for a in 0..3 {
@@ -908,8 +919,7 @@ fn delay_substeps(p: &EnvParams, key: Key, link: u32) -> usize {
     if !d.enabled {
         return 0;
     }
-    let sigma = d.mode;
-    let f_max = 1.0 - (-(d.max * d.max) / (2.0 * sigma * sigma)).exp();
+    let (sigma, f_max) = (d.mode, p.delay_fmax);
     let u = uniform01(key, Stream::Delay, link);
     let tau = sigma * (-2.0 * (1.0 - u * f_max).ln()).sqrt();
     // floor(x + 0.5), not round(): WGSL's round() breaks ties to even, Rust's away from zero.
