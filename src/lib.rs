@@ -33,3 +33,4 @@ pub mod report;
 pub mod runlog;
 pub mod sim;
 pub mod train;
+pub mod vec_env;

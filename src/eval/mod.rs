@@ -27,7 +27,7 @@ use serde::Serialize;
 
 use crate::eval::baseline::Baseline;
 use crate::config::Config;
-use crate::sim::env::{BatchedEnv, EnvParams, RowState, StepOutput, event, own_measurement};
+use crate::sim::env::{BatchedEnv, EnvParams, RowState, event, own_measurement};
 use crate::error::InputError;
 use crate::sim::geometry::{formation_geometry, wrap_pi};
 use crate::learn::policy::Policy;
@@ -35,6 +35,7 @@ use crate::eval::scenario::Scenario;
 use crate::learn::td3::Td3;
 use crate::config::{ROLES, role_of};
 use crate::gpu::launch::host;
+use crate::vec_env::{HostMirror, VecEnv};
 use crate::learn::roles::act_roles;
 use crate::gpu::wgsl_env::WgslEnv;
 
@@ -120,57 +121,6 @@ pub struct Trace {
     pub events: u32,
 }
 
-/// The environment an evaluation steps: the CPU reference, or the WGSL one on a wgpu device with
-/// its rows and outputs read back after every step (metrics and the baseline need the states).
-enum EvalEnv {
-    Cpu(BatchedEnv),
-    Wgsl {
-        env: Box<WgslEnv>,
-        rows: Vec<RowState>,
-        out: StepOutput,
-    },
-}
-
-impl EvalEnv {
-    fn params(&self) -> &EnvParams {
-        match self {
-            EvalEnv::Cpu(e) => e.params(),
-            EvalEnv::Wgsl { env, .. } => env.params(),
-        }
-    }
-    fn rows(&self) -> &[RowState] {
-        match self {
-            EvalEnv::Cpu(e) => e.rows(),
-            EvalEnv::Wgsl { rows, .. } => rows,
-        }
-    }
-    fn output(&self) -> &StepOutput {
-        match self {
-            EvalEnv::Cpu(e) => e.output(),
-            EvalEnv::Wgsl { out, .. } => out,
-        }
-    }
-    fn step_count(&self) -> u32 {
-        match self {
-            EvalEnv::Cpu(e) => e.step_count(),
-            EvalEnv::Wgsl { env, .. } => env.step_count(),
-        }
-    }
-    /// One decision; the result is in [`EvalEnv::output`] and [`EvalEnv::rows`].
-    fn step(&mut self, a: &[f32]) {
-        match self {
-            EvalEnv::Cpu(e) => {
-                e.step(a);
-            }
-            EvalEnv::Wgsl { env, rows, out } => {
-                env.step_host(a);
-                *out = env.read_output();
-                *rows = env.read_rows();
-            }
-        }
-    }
-}
-
 /// A batch to evaluate.
 pub struct Request<'a> {
     /// Base configuration (the policy's).
@@ -212,7 +162,7 @@ pub fn run(
         s.apply(&mut cpu);
     }
     let mut env = match req.wgsl {
-        None => EvalEnv::Cpu(cpu),
+        None => VecEnv::Cpu(cpu),
         Some((device, max_binding)) => {
             let mut env = WgslEnv::new(&cfg, n, device, max_binding)?;
             // A scenario's start (and its first observation) is posed on the CPU reference.
@@ -222,11 +172,7 @@ pub fn run(
             } else {
                 (env.read_rows(), env.read_output())
             };
-            EvalEnv::Wgsl {
-                env: Box::new(env),
-                rows,
-                out,
-            }
+            VecEnv::Wgsl(Box::new(env), Some(HostMirror { rows, out }))
         }
     };
     let p = env.params().clone();
@@ -287,7 +233,7 @@ pub fn run(
                 }
             }
         }
-        env.step(&a);
+        env.step_host(&a);
         let out = env.output();
         for i in 0..n {
             if !live[i] {
@@ -331,7 +277,7 @@ fn actions(
     ctl: &mut Controller,
     cfg: &Config,
     p: &EnvParams,
-    env: &EvalEnv,
+    env: &VecEnv,
     baseline: &mut Baseline,
 ) -> Vec<f32> {
     let n = env.rows().len();
@@ -352,7 +298,7 @@ fn actions(
     }
 }
 
-fn record_sample(tr: &mut Trace, p: &EnvParams, env: &EvalEnv, i: usize, a: &[f32], h: f32) {
+fn record_sample(tr: &mut Trace, p: &EnvParams, env: &VecEnv, i: usize, a: &[f32], h: f32) {
     let row = &env.rows()[i];
     let nveh = p.nveh;
     tr.t.push(row.t as f32 * h);

@@ -293,6 +293,19 @@ pub struct DeviceOutput {
     pub episode_return: Tensor<1>,
 }
 
+/// How each row's episode stood after a step, on the host.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Flags {
+    /// Ended by target, collision (if configured) or leaving the arena.
+    pub terminated: Vec<bool>,
+    /// Ended by the time limit only.
+    pub truncated: Vec<bool>,
+    /// `sim::env::event` bits.
+    pub events: Vec<u32>,
+    /// Length in decisions of an episode that ended (0 where none ended).
+    pub episode_length: Vec<u32>,
+}
+
 /// N formations on a wgpu device.
 pub struct WgslEnv {
     params: EnvParams,
@@ -479,16 +492,28 @@ impl WgslEnv {
     /// Copies the last outputs to the host in the CPU reference's format.
     pub fn read_output(&self) -> StepOutput {
         let o = self.output();
-        let done = host(o.done.clone());
+        let flags = self.read_flags();
         StepOutput {
             obs: host(o.obs.clone()),
             final_obs: host(o.final_obs.clone()),
             reward: host(o.reward.clone()),
             terms: host(o.terms.clone()),
+            terminated: flags.terminated,
+            truncated: flags.truncated,
+            events: flags.events,
+            episode_return: host(o.episode_return.clone()),
+            episode_length: flags.episode_length,
+        }
+    }
+
+    /// The last step's flags read back and decoded (the one place that knows the `done` layout:
+    /// `[terminated, truncated, events, episode length]` per row, all `f32`).
+    pub fn read_flags(&self) -> Flags {
+        let done = host(self.output().done.clone());
+        Flags {
             terminated: done.chunks(4).map(|d| d[0] != 0.0).collect(),
             truncated: done.chunks(4).map(|d| d[1] != 0.0).collect(),
             events: done.chunks(4).map(|d| d[2] as u32).collect(),
-            episode_return: host(o.episode_return.clone()),
             episode_length: done.chunks(4).map(|d| d[3] as u32).collect(),
         }
     }

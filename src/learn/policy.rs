@@ -212,9 +212,7 @@ fn wall_until(run: &Path, step: u64, cfg: &Config) -> Option<f64> {
 
 /// `(wall_s, device)` from a run's `summary.json`, when training wrote one.
 fn read_summary(run: &Path) -> Option<(f64, String)> {
-    let text = std::fs::read_to_string(run.join("summary.json")).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    Some((v["wall_s"].as_f64()?, v["device"].as_str()?.to_string()))
+    crate::runlog::RunSummary::read(run).map(|s| (s.wall_s, s.device))
 }
 
 /// Writes `policy` into `out` (`<role>.safetensors` + `metadata.toml`), each file through a
