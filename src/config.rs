@@ -158,6 +158,78 @@ impl Preset {
 
 }
 
+/// The paper's two obstacle-avoidance approaches, written `1` and `2` in config files, on the
+/// command line and in outputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Approach {
+    /// Approach 1 (§5.2): every AUV senses obstacles and learns to avoid them (eq. 12).
+    AllSense,
+    /// Approach 2 (§5.3): only the leader senses; its reward keeps the formation's circumcircle
+    /// clear of obstacles (eq. 13).
+    LeaderSenses,
+}
+
+impl Approach {
+    /// Its number in the paper.
+    pub fn number(self) -> u8 {
+        match self {
+            Approach::AllSense => 1,
+            Approach::LeaderSenses => 2,
+        }
+    }
+
+    /// The approach numbered `n`; the error says what is allowed.
+    pub fn from_number(n: i64) -> Result<Approach, String> {
+        match n {
+            1 => Ok(Approach::AllSense),
+            2 => Ok(Approach::LeaderSenses),
+            _ => Err(format!("must be in [1, 2] (got {n})")),
+        }
+    }
+}
+
+impl std::fmt::Display for Approach {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.number())
+    }
+}
+
+impl std::str::FromStr for Approach {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Approach, String> {
+        let n: i64 = s
+            .trim()
+            .parse()
+            .map_err(|_| format!("must be 1 or 2 (got `{s}`)"))?;
+        Approach::from_number(n)
+    }
+}
+
+impl Serialize for Approach {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u8(self.number())
+    }
+}
+
+impl<'de> Deserialize<'de> for Approach {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Approach, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Approach;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("the approach, 1 or 2")
+            }
+            fn visit_i64<E: serde::de::Error>(self, n: i64) -> Result<Approach, E> {
+                Approach::from_number(n).map_err(E::custom)
+            }
+            fn visit_u64<E: serde::de::Error>(self, n: u64) -> Result<Approach, E> {
+                Approach::from_number(n.min(i64::MAX as u64) as i64).map_err(E::custom)
+            }
+        }
+        d.deserialize_i64(V)
+    }
+}
+
 /// Which observation the agents get.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -186,7 +258,7 @@ pub struct Config {
     /// Run seed: every random draw is keyed by it (default: 0)
     pub seed: u64,
     /// Obstacle-avoidance approach of the paper, 1 or 2 (default: 1)
-    pub approach: u8,
+    pub approach: Approach,
     /// Observation variant, `paper` or `extended` (default: "paper")
     pub observation: ObservationKind,
     /// Number of formations stepped together (default: 4096)
@@ -215,7 +287,7 @@ impl Default for Config {
     fn default() -> Self {
         Config {
             seed: 0,
-            approach: 1,
+            approach: Approach::AllSense,
             observation: ObservationKind::Paper,
             envs: 4096,
             vehicle: VehicleConfig::default(),
@@ -634,7 +706,6 @@ impl Config {
         let f = &self.formation;
         let r = &self.reward;
         let nveh = f.followers.len() + 1;
-        range("approach", self.approach as f64, 1.0, 2.0)?;
         range("envs", self.envs as f64, 1.0, MAX_ENVS as f64)?;
         range("vehicle.dt", v.dt as f64, 1e-3, 1.0)?;
         range("vehicle.x_g", v.x_g as f64, -0.5, 0.5)?;
@@ -710,7 +781,7 @@ impl Config {
             1.0,
             MAX_VEHICLES as f64 - 1.0,
         )?;
-        if self.approach == 2 && nveh < 3 {
+        if self.approach == Approach::LeaderSenses && nveh < 3 {
             return Err((
                 "approach".into(),
                 "approach 2 needs at least two followers (its circumcircle)".into(),
@@ -881,7 +952,7 @@ pub struct Overrides {
     /// `--seed`
     pub seed: Option<u64>,
     /// `--approach`
-    pub approach: Option<u8>,
+    pub approach: Option<Approach>,
     /// `--envs`
     pub envs: Option<u32>,
     /// `--observation`
@@ -1183,7 +1254,7 @@ mod tests {
     #[test]
     fn partial_file_keeps_other_defaults() {
         let cfg = Config::from_toml("approach = 2\n[env]\nmax_steps = 100\n", "p.toml").unwrap();
-        assert_eq!(cfg.approach, 2);
+        assert_eq!(cfg.approach, Approach::LeaderSenses);
         assert_eq!(cfg.env.max_steps, 100);
         assert_eq!(cfg.env.arena_size, EnvConfig::default().arena_size);
         assert_eq!(cfg.formation, FormationConfig::default());

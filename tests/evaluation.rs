@@ -480,6 +480,7 @@ fn the_shipped_policies_load_and_fly_the_formation() {
 }
 
 fn shipped_policy_flies(approach: u8, bar: f64) {
+    let approach = shoal::config::Approach::from_number(approach as i64).unwrap();
     let dir = shoal::learn::policy::shipped_dir(approach);
     let device = Device::flex();
     let p = load(&dir, &device).unwrap();

@@ -101,7 +101,7 @@ fn approach_1_terms_match_hand_computation() {
 #[test]
 fn approach_2_leader_is_rewarded_on_the_circumcircle() {
     let mut cfg = Config::default();
-    cfg.approach = 2;
+    cfg.approach = shoal::config::Approach::LeaderSenses;
     let mut env = posed(&cfg);
     env.step(&cruise(3));
     let y = env.rows()[0].veh[0][1];
@@ -185,7 +185,7 @@ fn auvs_inside_the_safety_distance_are_penalised_and_collisions_fail() {
 #[test]
 fn collinear_formation_gives_finite_rewards_and_observations() {
     let mut cfg = Config::default();
-    cfg.approach = 2;
+    cfg.approach = shoal::config::Approach::LeaderSenses;
     cfg.observation = shoal::config::ObservationKind::Extended;
     let mut env = posed(&cfg);
     {

@@ -188,7 +188,7 @@ fn generator_draws_are_bit_exact() {
 fn config(approach: u8, observation: ObservationKind) -> Config {
     let mut cfg = Config::default();
     cfg.seed = 11;
-    cfg.approach = approach;
+    cfg.approach = shoal::config::Approach::from_number(approach as i64).unwrap();
     cfg.observation = observation;
     cfg.current.enabled = true;
     cfg.delay.enabled = true;
@@ -433,8 +433,8 @@ fn whole_episode_metrics_on_the_wgsl_path_agree_with_the_cpu_reference_within_th
         .and_then(|s| s.parse().ok())
         .unwrap_or(200);
     let cpu_dev = burn::tensor::Device::flex();
-    let on_cpu = shoal::learn::policy::load(&shoal::learn::policy::shipped_dir(1), &cpu_dev).unwrap();
-    let on_gpu = shoal::learn::policy::load(&shoal::learn::policy::shipped_dir(1), &dev.device).unwrap();
+    let on_cpu = shoal::learn::policy::load(&shoal::learn::policy::shipped_dir(shoal::config::Approach::AllSense), &cpu_dev).unwrap();
+    let on_gpu = shoal::learn::policy::load(&shoal::learn::policy::shipped_dir(shoal::config::Approach::AllSense), &dev.device).unwrap();
     let cfg = on_cpu.meta.config.clone();
     let go = |wgsl, ctl: &mut Controller| {
         let req = Request {

@@ -18,6 +18,7 @@
 //! Gains are in [`Gains`]; the defaults were picked by a small sweep on 1 000 random episodes of
 //! the default config (docs/RESULTS.md).
 
+use crate::config::Approach;
 use crate::sim::env::{BatchedEnv, EnvParams, RowState, own_measurement, parent_message};
 use crate::sim::geometry::wrap_pi;
 use crate::sim::rng::Key;
@@ -142,12 +143,12 @@ impl Baseline {
             )
         };
         // Potential field around sensed obstacles (sonar: true relative positions within range).
-        let senses = v == 0 || cfg.approach == 1;
+        let senses = v == 0 || cfg.approach == Approach::AllSense;
         let goal = dir;
         if senses {
             let margin = cfg.env.shell_radius
                 + cfg.reward.d_safe
-                + if v == 0 && cfg.approach == 2 {
+                + if v == 0 && cfg.approach == Approach::LeaderSenses {
                     formation_half_width(p)
                 } else {
                     0.0

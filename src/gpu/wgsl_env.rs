@@ -214,7 +214,7 @@ impl GpuParams {
         g.max_steps = cfg.env.max_steps;
         g.slots = cfg.env.obstacle_slots;
         g.nobs = cfg.obstacles.count;
-        g.approach = cfg.approach as u32;
+        g.approach = cfg.approach.number() as u32;
         g.extended = (cfg.observation == ObservationKind::Extended) as u32;
         g.collision_ends = cfg.env.collision_ends_episode as u32;
         g.randomize_start = cfg.env.randomize_start as u32;

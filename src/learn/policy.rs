@@ -54,7 +54,7 @@ impl Policy {
 
 /// The folder of the policy shipped for `approach` (`policies/approach<A>` beside the binary's
 /// source tree, else under the working directory).
-pub fn shipped_dir(approach: u8) -> PathBuf {
+pub fn shipped_dir(approach: crate::config::Approach) -> PathBuf {
     let rel = PathBuf::from(format!("policies/approach{approach}"));
     let in_tree = Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel);
     if in_tree.exists() { in_tree } else { rel }

@@ -16,7 +16,7 @@ use std::f32::consts::PI;
 
 use rayon::prelude::*;
 
-use crate::config::{Config, ObservationKind};
+use crate::config::{Approach, Config, ObservationKind};
 use crate::error::InputError;
 use crate::sim::geometry::{
     MAX_SLOTS, SonarSlot, circumcircle, formation_geometry, relative_bearing, sense, wrap_pi,
@@ -198,12 +198,12 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     if v == 0 {
         4 + k
             + if ext {
-                2 * k + if cfg.approach == 2 { 3 } else { 0 }
+                2 * k + if cfg.approach == Approach::LeaderSenses { 3 } else { 0 }
             } else {
                 0
             }
     } else {
-        let senses = cfg.approach == 1;
+        let senses = cfg.approach == Approach::AllSense;
         6 + if senses { k } else { 0 }
             + if ext {
                 3 + if senses { 2 * k } else { 0 }
@@ -869,7 +869,7 @@ fn reward_terms(
     }
     // Obstacles in this vehicle's sonar range (eq. 12), or around the circumcircle (eq. 13).
     let mut oa = 0.0;
-    if cfg.approach == 1 {
+    if cfg.approach == Approach::AllSense {
         for o in &row.obstacles {
             if o[2] > 0.0 {
                 let d = ((o[0] - s[0]) * (o[0] - s[0]) + (o[1] - s[1]) * (o[1] - s[1])).sqrt();
@@ -955,7 +955,7 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
         let o = &mut obs[p.obs_offset[v]..p.obs_offset[v] + p.obs_dim[v]];
         let me = own_measurement(p, row, v);
         let truth = &row.veh[v];
-        let senses = v == 0 || cfg.approach == 1;
+        let senses = v == 0 || cfg.approach == Approach::AllSense;
         if senses {
             // The sonar measures relative positions: true pose, no navigation error.
             sense(
@@ -991,7 +991,7 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
                     push(if sl.filled { sl.bearing.sin() } else { 0.0 });
                     push(if sl.filled { sl.bearing.cos() } else { 0.0 });
                 }
-                if cfg.approach == 2 {
+                if cfg.approach == Approach::LeaderSenses {
                     let f1 = ago(1, delay_substeps(p, key, (nveh + 1) as u32));
                     let f2 = ago(2, delay_substeps(p, key, (nveh + 2) as u32));
                     let c = circumcircle((me[0], me[1]), (f1[0], f1[1]), (f2[0], f2[1]));

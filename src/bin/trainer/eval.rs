@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use burn::tensor::Device;
 
-use shoal::config::Config;
+use shoal::config::{Approach, Config};
 use shoal::gpu::device::{DeviceChoice, Opened, open};
 use shoal::error::InputError;
 use shoal::eval::{Controller, EvalMetrics, Request, Trace, metrics, run};
@@ -27,7 +27,7 @@ pub struct EvalOptions {
     pub baseline: bool,
     /// Obstacle-avoidance approach, 1 or 2 (picks the shipped policy).
     #[arg(long)]
-    pub approach: Option<u8>,
+    pub approach: Option<Approach>,
     /// Episodes (per scenario unless the scenario sets its own).
     #[arg(long, default_value_t = 1000)]
     pub episodes: usize,
@@ -80,12 +80,12 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         }
         (Some(dir), false) => Some(load(dir, &device)?),
         (None, false) => {
-            let dir = shipped_dir(o.approach.unwrap_or(1));
+            let dir = shipped_dir(o.approach.unwrap_or(Approach::AllSense));
             if !dir.join("metadata.toml").exists() {
                 return Err(InputError::new(format!(
                     "{}: no shipped policy for approach {} (train one, or give --policy DIR or --baseline)",
                     dir.display(),
-                    o.approach.unwrap_or(1)
+                    o.approach.unwrap_or(Approach::AllSense)
                 )));
             }
             Some(load(&dir, &device)?)
@@ -111,7 +111,7 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         None => {
             // The baseline runs the episodes the shipped policy of the approach is measured on,
             // unless a config is given.
-            let a = o.approach.unwrap_or(1);
+            let a = o.approach.unwrap_or(Approach::AllSense);
             let mut c = match &o.config {
                 Some(f) => Config::from_file(f)?,
                 None => {
@@ -238,7 +238,7 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         let mut obj = serde_json::to_value(&total).expect("metrics serialise");
         let m = obj.as_object_mut().expect("object");
         m.insert("controller".into(), controller.into());
-        m.insert("approach".into(), cfg.approach.into());
+        m.insert("approach".into(), cfg.approach.number().into());
         m.insert("seed".into(), o.seed.into());
         m.insert("vehicles".into(), cfg.num_vehicles().into());
         m.insert("device".into(), opened.describe().into());

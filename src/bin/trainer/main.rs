@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 mod eval;
 
-use shoal::config::{Config, ObservationKind, Overrides};
+use shoal::config::{Approach, Config, ObservationKind, Overrides};
 use shoal::error::{INPUT_ERROR_EXIT, InputError};
 use shoal::sim::simulate;
 use shoal::sim::vehicle::Preset;
@@ -37,7 +37,7 @@ struct TrainArgs {
     envs: Option<u32>,
     /// Obstacle-avoidance approach, 1 or 2.
     #[arg(long)]
-    approach: Option<u8>,
+    approach: Option<Approach>,
     /// Config file (TOML); the embedded default without it (or the run's own with --resume).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -102,7 +102,7 @@ enum Command {
         seed: Option<u64>,
         /// Obstacle-avoidance approach, 1 or 2.
         #[arg(long)]
-        approach: Option<u8>,
+        approach: Option<Approach>,
         /// Observation variant.
         #[arg(long, value_enum)]
         observation: Option<ObservationArg>,
