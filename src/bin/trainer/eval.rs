@@ -61,14 +61,15 @@ pub struct EvalOptions {
     /// Random episodes with five vehicles (F1 leads F3, F2 leads F4) on the three-role policies.
     #[arg(long)]
     pub five_vehicles: bool,
-    /// Where episodes and actors run: cpu (the CPU reference), gpu, software, or auto.
+    /// Where episodes and actors run: cpu (the CPU reference), gpu, software, or auto (the GPU
+    /// if there is one, else the CPU reference).
     #[arg(long, default_value = "cpu")]
-    pub device: String,
+    pub device: DeviceChoice,
 }
 
 /// Runs `trainer eval`; returns what goes to stdout.
 pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
-    let opened = open(o.device.parse::<DeviceChoice>()?)?;
+    let opened = open(o.device)?;
     let (device, wgsl) = match &opened {
         Opened::Wgpu(d) => (d.device.clone(), Some((&d.device, d.max_binding))),
         Opened::Cpu => (Device::flex(), None),

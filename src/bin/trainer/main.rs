@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 mod eval;
 
 use shoal::config::{Approach, Config, ObservationKind, Overrides};
+use shoal::gpu::device::DeviceChoice;
 use shoal::error::{INPUT_ERROR_EXIT, InputError};
 use shoal::sim::simulate;
 use shoal::sim::vehicle::Preset;
@@ -50,9 +51,9 @@ struct TrainArgs {
     /// Run seed.
     #[arg(long)]
     seed: Option<u64>,
-    /// Where to run: auto, gpu, software or cpu.
+    /// Where to run: auto (the GPU if there is one, else the CPU), gpu, software or cpu.
     #[arg(long, default_value = "auto")]
-    device: String,
+    device: DeviceChoice,
     /// Folder for run directories.
     #[arg(long, default_value = "runs")]
     out: PathBuf,
@@ -138,9 +139,10 @@ enum Command {
     },
     /// Environment throughput: the WGSL kernels and the CPU reference at several batch sizes.
     Bench {
-        /// Where the WGSL kernels run; the CPU reference (all cores) is always measured too.
-        #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
-        device: DeviceArg,
+        /// Where the WGSL kernels run: auto (the GPU if there is one, else none), gpu, software,
+        /// or cpu (none); the CPU reference (all cores) is always measured too.
+        #[arg(long, default_value = "auto")]
+        device: DeviceChoice,
         /// Batch sizes, comma-separated.
         #[arg(long, value_delimiter = ',', default_values_t = [256usize, 1024, 4096, 16384, 65536])]
         envs: Vec<usize>,
@@ -159,17 +161,6 @@ enum Command {
     },
 }
 
-#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
-enum DeviceArg {
-    /// The hardware GPU, else the software adapter; the CPU reference in any case.
-    Auto,
-    /// Hardware wgpu adapter.
-    Gpu,
-    /// Software wgpu adapter (lavapipe).
-    Software,
-    /// The CPU reference only.
-    Cpu,
-}
 
 #[derive(Clone, Copy, ValueEnum)]
 enum PresetArg {
@@ -354,7 +345,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
 }
 
 fn train(a: TrainArgs) -> Result<(), InputError> {
-    let device: shoal::gpu::device::DeviceChoice = a.device.parse()?;
+    let device = a.device;
     if let Some(dir) = &a.resume {
         if !dir.join("checkpoints").join("latest").exists() {
             return Err(InputError::new(format!(
@@ -413,14 +404,14 @@ fn train(a: TrainArgs) -> Result<(), InputError> {
 }
 
 fn bench(
-    device: DeviceArg,
+    device: DeviceChoice,
     envs: &[usize],
     secs: f64,
     config: Option<&std::path::Path>,
     json: bool,
     learner: bool,
 ) -> Result<(), InputError> {
-    use shoal::gpu::device::{DeviceChoice, Opened, open};
+    use shoal::gpu::device::{Opened, open};
     if !(secs.is_finite() && secs > 0.0) {
         return Err(InputError::new(format!("--secs: must be > 0 (got {secs})")));
     }
@@ -431,20 +422,10 @@ fn bench(
         )));
     }
     let cfg = Config::resolve(config, &Overrides::default())?;
-    let wgpu = match device {
-        DeviceArg::Cpu => None,
-        DeviceArg::Gpu => Some(open(DeviceChoice::Gpu)?),
-        DeviceArg::Software => Some(open(DeviceChoice::Software)?),
-        DeviceArg::Auto => match open(DeviceChoice::Gpu) {
-            Ok(d) => Some(d),
-            Err(_) => match open(DeviceChoice::Software) {
-                Ok(d) => Some(d),
-                Err(e) => {
-                    eprintln!("bench: no wgpu adapter, measuring the CPU reference only ({e})");
-                    None
-                }
-            },
-        },
+    // `auto` means what it means everywhere: the hardware GPU if there is one, else the CPU.
+    let wgpu = match open(device)? {
+        Opened::Wgpu(d) => Some(Opened::Wgpu(d)),
+        Opened::Cpu => None,
     };
     let mut rows = Vec::new();
     for &n in envs {
