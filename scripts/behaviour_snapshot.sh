@@ -4,7 +4,7 @@
 #   bash scripts/behaviour_snapshot.sh BINARY OUT_DIR        # record
 #   bash scripts/behaviour_snapshot.sh --compare DIR_A DIR_B # diff (exit 1 on any difference)
 # Recorded: `eval --episodes 1000 --json` of both shipped policies and of the baseline, a scenario
-# group with its figures (PNG, SVG, trace CSV), a small training (`metrics.csv` without the
+# group with its figures (PNG, SVG, trace CSV), two tables, a small training (`metrics.csv` without the
 # wall-clock SPS column, `eval.json`, the training figure), `simulate` on a fixed schedule, and
 # `rollout` (without its throughput line).
 set -euo pipefail
@@ -26,6 +26,8 @@ for a in 1 2; do
 done
 "$T" eval --baseline --episodes 1000 --json > "$OUT/eval_baseline.json"
 "$T" eval --approach 1 --scenario fig11 --plots "$OUT/fig11" --json > "$OUT/fig11.json"
+"$T" eval --approach 2 --scenario fig15 > "$OUT/fig15_table.txt"
+"$T" eval --baseline --episodes 200 --current > "$OUT/baseline_current_table.txt"
 cat > "$OUT/small.toml" <<'TOML'
 observation = "extended"
 [env]

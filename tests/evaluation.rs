@@ -47,30 +47,30 @@ fn metrics_follow_their_documented_definitions() {
     ];
     let m = metrics(&recs, 0.5);
     assert_eq!(m.episodes, 5);
-    assert!((m.success_rate - 0.4).abs() < 1e-12);
-    assert!((m.collision_rate - 0.4).abs() < 1e-12);
-    assert!((m.obstacle_collision_rate - 0.2).abs() < 1e-12);
-    assert!((m.auv_collision_rate - 0.2).abs() < 1e-12);
-    assert!((m.timeout_rate - 0.2).abs() < 1e-12);
+    assert!((m.success_rate.value - 0.4).abs() < 1e-12);
+    assert!((m.collision_rate.value - 0.4).abs() < 1e-12);
+    assert!((m.obstacle_collision_rate.value - 0.2).abs() < 1e-12);
+    assert!((m.auv_collision_rate.value - 0.2).abs() < 1e-12);
+    assert!((m.timeout_rate.value - 0.2).abs() < 1e-12);
     // Time and path over successful episodes only: (100 + 200) s / 2, (100 + 300) m / 2.
-    assert!((m.mean_time_to_target_s - 150.0).abs() < 1e-9);
-    assert!((m.mean_path_length_m - 200.0).abs() < 1e-9);
+    assert!((m.mean_time_to_target_s.value - 150.0).abs() < 1e-9);
+    assert!((m.mean_path_length_m.value - 200.0).abs() < 1e-9);
     // Pooled RMS over the 8 post-form-up decisions: sqrt(4 / 8) m.
-    assert!((m.formation_dist_rmse_m - 0.5f64.sqrt()).abs() < 1e-9);
-    assert!((m.mean_control_effort - 0.5).abs() < 1e-12);
+    assert!((m.formation_dist_rmse_m.value - 0.5f64.sqrt()).abs() < 1e-9);
+    assert!((m.mean_control_effort.value - 0.5).abs() < 1e-12);
     // 30° of rudder travel over 4 decisions of 0.5 s: 7.5° per decision, 15 °/s.
-    assert!((m.mean_rudder_rate_deg_s - 15.0).abs() < 1e-9);
+    assert!((m.mean_rudder_rate_deg_s.value - 15.0).abs() < 1e-9);
     assert_eq!(m.mean_return, [-1.0, -2.0, -3.0]);
     for (lo, hi, x) in [
         (
-            m.success_rate_ci95[0],
-            m.success_rate_ci95[1],
-            m.success_rate,
+            m.success_rate.ci95[0],
+            m.success_rate.ci95[1],
+            m.success_rate.value,
         ),
         (
-            m.formation_dist_rmse_m_ci95[0],
-            m.formation_dist_rmse_m_ci95[1],
-            m.formation_dist_rmse_m,
+            m.formation_dist_rmse_m.ci95[0],
+            m.formation_dist_rmse_m.ci95[1],
+            m.formation_dist_rmse_m.value,
         ),
     ] {
         assert!(lo <= x && x <= hi, "{lo} <= {x} <= {hi}");
@@ -170,8 +170,8 @@ fn baseline_flies_obstacle_free_scenarios_to_the_target_in_formation() {
         };
         let (recs, traces) = run(&req, &mut Controller::Baseline).unwrap();
         let m = metrics(&recs, 0.5);
-        assert_eq!(m.success_rate, 1.0, "{name}: events {:#x}", recs[0].events);
-        assert!(m.formation_dist_rmse_m < 3.0, "{name}: {m}");
+        assert_eq!(m.success_rate.value, 1.0, "{name}: events {:#x}", recs[0].events);
+        assert!(m.formation_dist_rmse_m.value < 3.0, "{name}: {m}");
         // The trace starts where the scenario says and ends near the target.
         let tr = &traces[0];
         assert_eq!(tr.veh[0][0][0], 250.0);
@@ -195,8 +195,8 @@ fn baseline_beats_doing_nothing_on_random_episodes() {
     };
     let (recs, _) = run(&req, &mut Controller::Baseline).unwrap();
     let m = metrics(&recs, 0.5);
-    assert!(m.success_rate > 0.6, "{m}");
-    assert!(m.obstacle_collision_rate < 0.1, "{m}");
+    assert!(m.success_rate.value > 0.6, "{m}");
+    assert!(m.obstacle_collision_rate.value < 0.1, "{m}");
 }
 
 fn random_policy(cfg: &Config, device: &Device) -> Policy {
@@ -500,8 +500,8 @@ fn shipped_policy_flies(approach: u8, bar: f64) {
     };
     let (recs, _) = run(&req, &mut Controller::Policy(&p, device)).unwrap();
     let m = metrics(&recs, 0.5);
-    assert!(m.success_rate > bar, "approach {approach}: {m}");
-    assert!(m.formation_dist_rmse_m < 8.0, "approach {approach}: {m}");
+    assert!(m.success_rate.value > bar, "approach {approach}: {m}");
+    assert!(m.formation_dist_rmse_m.value < 8.0, "approach {approach}: {m}");
 }
 
 #[test]

@@ -407,11 +407,11 @@ fn evaluation_on_the_wgsl_environment_matches_the_cpu_reference() {
             "{what}: {same_ends}/64 episodes ended the same way"
         );
         assert!(
-            (a.success_rate - b.success_rate).abs() <= 2.0 / 64.0,
+            (a.success_rate.value - b.success_rate.value).abs() <= 2.0 / 64.0,
             "{what}: {a} vs {b}"
         );
         let rel =
-            (a.formation_dist_rmse_m - b.formation_dist_rmse_m).abs() / a.formation_dist_rmse_m;
+            (a.formation_dist_rmse_m.value - b.formation_dist_rmse_m.value).abs() / a.formation_dist_rmse_m.value;
         assert!(rel < 0.05, "{what}: formation RMS {a} vs {b}");
         // The first recorded decision is the same start.
         assert_eq!(cpu_tr[0].veh[0], gpu_tr[0].veh[0], "{what}");
@@ -454,22 +454,22 @@ fn whole_episode_metrics_on_the_wgsl_path_agree_with_the_cpu_reference_within_th
     );
     let overlap = |x: [f64; 2], y: [f64; 2]| x[0] <= y[1] && y[0] <= x[1];
     for (name, x, y) in [
-        ("success", a.success_rate_ci95, b.success_rate_ci95),
-        ("collision", a.collision_rate_ci95, b.collision_rate_ci95),
-        ("timeout", a.timeout_rate_ci95, b.timeout_rate_ci95),
-        ("left arena", a.left_arena_rate_ci95, b.left_arena_rate_ci95),
-        ("formation distance", a.formation_dist_rmse_m_ci95, b.formation_dist_rmse_m_ci95),
-        ("formation angle", a.formation_angle_rmse_deg_ci95, b.formation_angle_rmse_deg_ci95),
+        ("success", a.success_rate.ci95, b.success_rate.ci95),
+        ("collision", a.collision_rate.ci95, b.collision_rate.ci95),
+        ("timeout", a.timeout_rate.ci95, b.timeout_rate.ci95),
+        ("left arena", a.left_arena_rate.ci95, b.left_arena_rate.ci95),
+        ("formation distance", a.formation_dist_rmse_m.ci95, b.formation_dist_rmse_m.ci95),
+        ("formation angle", a.formation_angle_rmse_deg.ci95, b.formation_angle_rmse_deg.ci95),
     ] {
         assert!(overlap(x, y), "{name}: CPU {x:?} vs WGSL {y:?} over {episodes} episodes");
     }
     eprintln!(
         "{episodes} episodes, CPU vs WGSL: success {:.4} vs {:.4}, distance RMS {:.4} vs {:.4} m, angle RMS {:.3} vs {:.3} deg",
-        a.success_rate,
-        b.success_rate,
-        a.formation_dist_rmse_m,
-        b.formation_dist_rmse_m,
-        a.formation_angle_rmse_deg,
-        b.formation_angle_rmse_deg
+        a.success_rate.value,
+        b.success_rate.value,
+        a.formation_dist_rmse_m.value,
+        b.formation_dist_rmse_m.value,
+        a.formation_angle_rmse_deg.value,
+        b.formation_angle_rmse_deg.value
     );
 }

@@ -343,61 +343,103 @@ fn formation_errors<'a>(
     })
 }
 
-/// The published metrics of a set of episodes (field names are the `--json` keys).
-#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// A metric with its 95 % confidence interval (`[NaN, NaN]` where there is too little to say).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Estimate {
+    /// The estimate.
+    pub value: f64,
+    /// Its 95 % interval `[lo, hi]`.
+    pub ci95: [f64; 2],
+}
+
+impl From<(f64, [f64; 2])> for Estimate {
+    fn from((value, ci95): (f64, [f64; 2])) -> Estimate {
+        Estimate { value, ci95 }
+    }
+}
+
+/// The published metrics of a set of episodes. In JSON (`--json`, `eval.json`) each estimate is
+/// two keys, `<name>` and `<name>_ci95`, in this order.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct EvalMetrics {
     /// Episodes evaluated.
     pub episodes: u64,
     /// Leader reached the target without any collision.
-    pub success_rate: f64,
-    /// 95 % Wilson interval of `success_rate`.
-    pub success_rate_ci95: [f64; 2],
+    pub success_rate: Estimate,
     /// Any collision (obstacle or AUV).
-    pub collision_rate: f64,
-    /// 95 % interval.
-    pub collision_rate_ci95: [f64; 2],
+    pub collision_rate: Estimate,
     /// Obstacle collisions.
-    pub obstacle_collision_rate: f64,
-    /// 95 % interval.
-    pub obstacle_collision_rate_ci95: [f64; 2],
+    pub obstacle_collision_rate: Estimate,
     /// AUV–AUV collisions.
-    pub auv_collision_rate: f64,
-    /// 95 % interval.
-    pub auv_collision_rate_ci95: [f64; 2],
+    pub auv_collision_rate: Estimate,
     /// Ended by the time limit.
-    pub timeout_rate: f64,
-    /// 95 % interval.
-    pub timeout_rate_ci95: [f64; 2],
+    pub timeout_rate: Estimate,
     /// A vehicle left the arena.
-    pub left_arena_rate: f64,
-    /// 95 % interval.
-    pub left_arena_rate_ci95: [f64; 2],
+    pub left_arena_rate: Estimate,
     /// RMS of `d_FL − d_desired` over followers and decisions after form-up, m.
-    pub formation_dist_rmse_m: f64,
-    /// 95 % bootstrap interval.
-    pub formation_dist_rmse_m_ci95: [f64; 2],
+    pub formation_dist_rmse_m: Estimate,
     /// RMS of the wrapped formation-angle error after form-up, degrees.
-    pub formation_angle_rmse_deg: f64,
-    /// 95 % bootstrap interval.
-    pub formation_angle_rmse_deg_ci95: [f64; 2],
+    pub formation_angle_rmse_deg: Estimate,
     /// Mean time for the leader to reach the target, successful episodes, s.
-    pub mean_time_to_target_s: f64,
-    /// 95 % interval.
-    pub mean_time_to_target_s_ci95: [f64; 2],
+    pub mean_time_to_target_s: Estimate,
     /// Mean path length of the leader, successful episodes, m.
-    pub mean_path_length_m: f64,
-    /// 95 % interval.
-    pub mean_path_length_m_ci95: [f64; 2],
+    pub mean_path_length_m: Estimate,
     /// Mean of `|X|/X_max + |δ|/δ_max` over vehicles and decisions.
-    pub mean_control_effort: f64,
-    /// 95 % interval.
-    pub mean_control_effort_ci95: [f64; 2],
+    pub mean_control_effort: Estimate,
     /// Mean of `|δ_r(t) − δ_r(t−1)| / Δt` over vehicles and decisions, °/s.
-    pub mean_rudder_rate_deg_s: f64,
-    /// 95 % interval.
-    pub mean_rudder_rate_deg_s_ci95: [f64; 2],
-    /// Mean episode return per role (leader, left, right).
+    pub mean_rudder_rate_deg_s: Estimate,
+    /// Mean return of the leader, left and right roles.
     pub mean_return: [f64; 3],
+}
+
+/// The estimates' JSON keys, value then interval, in output order.
+const ESTIMATE_KEYS: [(&str, &str); 12] = [
+    ("success_rate", "success_rate_ci95"),
+    ("collision_rate", "collision_rate_ci95"),
+    ("obstacle_collision_rate", "obstacle_collision_rate_ci95"),
+    ("auv_collision_rate", "auv_collision_rate_ci95"),
+    ("timeout_rate", "timeout_rate_ci95"),
+    ("left_arena_rate", "left_arena_rate_ci95"),
+    ("formation_dist_rmse_m", "formation_dist_rmse_m_ci95"),
+    ("formation_angle_rmse_deg", "formation_angle_rmse_deg_ci95"),
+    ("mean_time_to_target_s", "mean_time_to_target_s_ci95"),
+    ("mean_path_length_m", "mean_path_length_m_ci95"),
+    ("mean_control_effort", "mean_control_effort_ci95"),
+    ("mean_rudder_rate_deg_s", "mean_rudder_rate_deg_s_ci95"),
+];
+
+impl EvalMetrics {
+    /// The estimates in [`ESTIMATE_KEYS`] order.
+    pub fn estimates(&self) -> [&Estimate; 12] {
+        [
+            &self.success_rate,
+            &self.collision_rate,
+            &self.obstacle_collision_rate,
+            &self.auv_collision_rate,
+            &self.timeout_rate,
+            &self.left_arena_rate,
+            &self.formation_dist_rmse_m,
+            &self.formation_angle_rmse_deg,
+            &self.mean_time_to_target_s,
+            &self.mean_path_length_m,
+            &self.mean_control_effort,
+            &self.mean_rudder_rate_deg_s,
+        ]
+    }
+}
+
+impl Serialize for EvalMetrics {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = s.serialize_struct("EvalMetrics", 2 + 2 * ESTIMATE_KEYS.len())?;
+        st.serialize_field("episodes", &self.episodes)?;
+        for ((name, ci_name), e) in ESTIMATE_KEYS.iter().zip(self.estimates()) {
+            st.serialize_field(name, &e.value)?;
+            st.serialize_field(ci_name, &e.ci95)?;
+        }
+        st.serialize_field("mean_return", &self.mean_return)?;
+        st.end()
+    }
 }
 
 /// Wilson score interval of `k` successes in `n` trials at 95 %.
@@ -464,51 +506,50 @@ pub fn metrics(recs: &[EpisodeRecord], h: f32) -> EvalMetrics {
         ..EvalMetrics::default()
     };
     let k = count(&|r| r.success());
-    (m.success_rate, m.success_rate_ci95) = (rate(k), wilson(k, n));
+    m.success_rate = (rate(k), wilson(k, n)).into();
     let k = count(&|r| r.collided());
-    (m.collision_rate, m.collision_rate_ci95) = (rate(k), wilson(k, n));
+    m.collision_rate = (rate(k), wilson(k, n)).into();
     let k = count(&|r| r.events & event::OBSTACLE_COLLISION != 0);
-    (m.obstacle_collision_rate, m.obstacle_collision_rate_ci95) = (rate(k), wilson(k, n));
+    m.obstacle_collision_rate = (rate(k), wilson(k, n)).into();
     let k = count(&|r| r.events & event::AUV_COLLISION != 0);
-    (m.auv_collision_rate, m.auv_collision_rate_ci95) = (rate(k), wilson(k, n));
+    m.auv_collision_rate = (rate(k), wilson(k, n)).into();
     let k = count(&|r| r.events & event::TIME_LIMIT != 0);
-    (m.timeout_rate, m.timeout_rate_ci95) = (rate(k), wilson(k, n));
+    m.timeout_rate = (rate(k), wilson(k, n)).into();
     let k = count(&|r| r.events & event::LEFT_ARENA != 0);
-    (m.left_arena_rate, m.left_arena_rate_ci95) = (rate(k), wilson(k, n));
-    (m.formation_dist_rmse_m, m.formation_dist_rmse_m_ci95) = rms_ci(
+    m.left_arena_rate = (rate(k), wilson(k, n)).into();
+    m.formation_dist_rmse_m = rms_ci(
         &recs
             .iter()
             .map(|r| (r.formation.0, r.formation.2))
             .collect::<Vec<_>>(),
-    );
-    (m.formation_angle_rmse_deg, m.formation_angle_rmse_deg_ci95) = rms_ci(
+    ).into();
+    m.formation_angle_rmse_deg = rms_ci(
         &recs
             .iter()
             .map(|r| (r.formation.1, r.formation.2))
             .collect::<Vec<_>>(),
-    );
+    ).into();
     let ok: Vec<&EpisodeRecord> = recs.iter().filter(|r| r.success()).collect();
-    (m.mean_time_to_target_s, m.mean_time_to_target_s_ci95) = mean_ci(
+    m.mean_time_to_target_s = mean_ci(
         &ok.iter()
             .map(|r| (r.length as f32 * h) as f64)
             .collect::<Vec<_>>(),
-    );
-    (m.mean_path_length_m, m.mean_path_length_m_ci95) =
-        mean_ci(&ok.iter().map(|r| r.path_m).collect::<Vec<_>>());
-    (m.mean_control_effort, m.mean_control_effort_ci95) = mean_ci(
+    ).into();
+    m.mean_path_length_m = mean_ci(&ok.iter().map(|r| r.path_m).collect::<Vec<_>>()).into();
+    m.mean_control_effort = mean_ci(
         &recs
             .iter()
             .filter(|r| r.effort.1 > 0)
             .map(|r| r.effort.0 / r.effort.1 as f64)
             .collect::<Vec<_>>(),
-    );
-    (m.mean_rudder_rate_deg_s, m.mean_rudder_rate_deg_s_ci95) = mean_ci(
+    ).into();
+    m.mean_rudder_rate_deg_s = mean_ci(
         &recs
             .iter()
             .filter(|r| r.rudder_change.1 > 0)
             .map(|r| r.rudder_change.0 / r.rudder_change.1 as f64 / h as f64)
             .collect::<Vec<_>>(),
-    );
+    ).into();
     let mut ret_n = [0u64; 3];
     for r in recs {
         for &(role, x) in &r.returns {
@@ -553,14 +594,14 @@ impl std::fmt::Display for EvalMetrics {
             f,
             "eval over {} episodes: success {:.1}% | collision {:.1}% (obstacle {:.1}%, AUV {:.1}%) | timeout {:.1}% | left arena {:.1}% | formation RMS {:.2} m, {:.1}° | return leader {:.1}, left {:.1}, right {:.1}",
             self.episodes,
-            100.0 * self.success_rate,
-            100.0 * self.collision_rate,
-            100.0 * self.obstacle_collision_rate,
-            100.0 * self.auv_collision_rate,
-            100.0 * self.timeout_rate,
-            100.0 * self.left_arena_rate,
-            self.formation_dist_rmse_m,
-            self.formation_angle_rmse_deg,
+            100.0 * self.success_rate.value,
+            100.0 * self.collision_rate.value,
+            100.0 * self.obstacle_collision_rate.value,
+            100.0 * self.auv_collision_rate.value,
+            100.0 * self.timeout_rate.value,
+            100.0 * self.left_arena_rate.value,
+            self.formation_dist_rmse_m.value,
+            self.formation_angle_rmse_deg.value,
             self.mean_return[0],
             self.mean_return[1],
             self.mean_return[2]
@@ -571,87 +612,18 @@ impl std::fmt::Display for EvalMetrics {
 impl EvalMetrics {
     /// A table for people: each metric with its interval.
     pub fn table(&self) -> String {
-        let pct = |x: f64, c: [f64; 2]| {
-            format!(
-                "{:6.2} %   [{:.2}, {:.2}]",
-                100.0 * x,
-                100.0 * c[0],
-                100.0 * c[1]
-            )
-        };
-        let val = |x: f64, c: [f64; 2], u: &str| format!("{x:8.3} {u} [{:.3}, {:.3}]", c[0], c[1]);
-        let rows = [
-            ("episodes", format!("{}", self.episodes)),
-            (
-                "success_rate",
-                pct(self.success_rate, self.success_rate_ci95),
-            ),
-            (
-                "collision_rate",
-                pct(self.collision_rate, self.collision_rate_ci95),
-            ),
-            (
-                "obstacle_collision_rate",
-                pct(
-                    self.obstacle_collision_rate,
-                    self.obstacle_collision_rate_ci95,
-                ),
-            ),
-            (
-                "auv_collision_rate",
-                pct(self.auv_collision_rate, self.auv_collision_rate_ci95),
-            ),
-            (
-                "timeout_rate",
-                pct(self.timeout_rate, self.timeout_rate_ci95),
-            ),
-            (
-                "left_arena_rate",
-                pct(self.left_arena_rate, self.left_arena_rate_ci95),
-            ),
-            (
-                "formation_dist_rmse_m",
-                val(
-                    self.formation_dist_rmse_m,
-                    self.formation_dist_rmse_m_ci95,
-                    "m",
-                ),
-            ),
-            (
-                "formation_angle_rmse_deg",
-                val(
-                    self.formation_angle_rmse_deg,
-                    self.formation_angle_rmse_deg_ci95,
-                    "°",
-                ),
-            ),
-            (
-                "mean_time_to_target_s",
-                val(
-                    self.mean_time_to_target_s,
-                    self.mean_time_to_target_s_ci95,
-                    "s",
-                ),
-            ),
-            (
-                "mean_path_length_m",
-                val(self.mean_path_length_m, self.mean_path_length_m_ci95, "m"),
-            ),
-            (
-                "mean_control_effort",
-                val(self.mean_control_effort, self.mean_control_effort_ci95, " "),
-            ),
-            (
-                "mean_rudder_rate_deg_s",
-                val(
-                    self.mean_rudder_rate_deg_s,
-                    self.mean_rudder_rate_deg_s_ci95,
-                    "°/s",
-                ),
-            ),
-        ];
-        rows.iter()
-            .map(|(k, v)| format!("  {k:<26} {v}\n"))
-            .collect()
+        // The unit of each estimate in `ESTIMATE_KEYS` order; rates print as percentages.
+        const UNITS: [&str; 12] = ["%", "%", "%", "%", "%", "%", "m", "°", "s", "m", " ", "°/s"];
+        let mut out = format!("  {:<26} {}\n", "episodes", self.episodes);
+        for (((name, _), e), unit) in ESTIMATE_KEYS.iter().zip(self.estimates()).zip(UNITS) {
+            let (x, c) = (e.value, e.ci95);
+            let v = if unit == "%" {
+                format!("{:6.2} %   [{:.2}, {:.2}]", 100.0 * x, 100.0 * c[0], 100.0 * c[1])
+            } else {
+                format!("{x:8.3} {unit} [{:.3}, {:.3}]", c[0], c[1])
+            };
+            out.push_str(&format!("  {name:<26} {v}\n"));
+        }
+        out
     }
 }

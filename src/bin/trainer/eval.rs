@@ -280,11 +280,11 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
             out.push_str(&format!(
                 "  {name:<16} {:>5} episodes | success {:5.1}% | collision {:5.1}% | timeout {:5.1}% | formation RMS {:.2} m, {:.1} deg\n",
                 mm.episodes,
-                100.0 * mm.success_rate,
-                100.0 * mm.collision_rate,
-                100.0 * mm.timeout_rate,
-                mm.formation_dist_rmse_m,
-                mm.formation_angle_rmse_deg
+                100.0 * mm.success_rate.value,
+                100.0 * mm.collision_rate.value,
+                100.0 * mm.timeout_rate.value,
+                mm.formation_dist_rmse_m.value,
+                mm.formation_angle_rmse_deg.value
             ));
         }
         out.push_str(if per.is_empty() {
