@@ -1,16 +1,16 @@
 //! Where the time of one TD3 update goes on burn `flex` (batch 256, 400/300): a quick profile of
-//! burn's autodiff learner (`Td3::new_burn`; `Td3::new` on the CPU device is the hand-written
+//! burn's autodiff learner (`LearnerEngine::Burn`; `Td3::new` on the CPU device is the hand-written
 //! learner, which `trainer bench --learner` measures against it).
 use std::time::Instant;
 
 use burn::tensor::{Device, Distribution, Tensor};
 use shoal::config::Td3Config;
-use shoal::learn::td3::{Batch, Td3, soft_update};
+use shoal::learn::td3::{Batch, LearnerEngine, Td3, soft_update};
 
 fn main() {
     let device = Device::flex();
     let cfg = Td3Config::default();
-    let mut agent = Td3::new_burn(9, 2, cfg.clone(), &device);
+    let mut agent = Td3::with_engine(9, 2, cfg.clone(), &device, LearnerEngine::Burn);
     let rnd =
         |r: usize, c: usize| Tensor::<2>::random([r, c], Distribution::Uniform(-1.0, 1.0), &device);
     let b = Batch {

@@ -143,12 +143,29 @@ pub fn markdown(rows: &[BenchRow]) -> String {
     s
 }
 
-/// Learner throughput: TD3 updates per second per agent (400/300 networks of the config,
-/// observation 9, action 2 — a follower of approach 1) at `batch`, on `device`, with `agents`
-/// learners updating at once, one thread each, as `trainer train` runs the three roles on the CPU
-/// path (`agents = 1`: one learner alone). `burn_engine` forces burn's autodiff learner on the CPU
-/// device too (the comparison for the hand-written CPU update, [`crate::learn::td3::cpu`]). Every update reads its losses back, so each one is
-/// synchronised. The row's rate is the updates of all agents per second (its inverse, the wall
+/// One learner measurement (`trainer bench --learner`; the JSON key `learner` holds a list).
+#[derive(Clone, Debug, Serialize)]
+pub struct LearnerRow {
+    /// Which update: `shoal CPU learner` (hand-written) or `burn autodiff`.
+    pub learner: String,
+    /// Where it ran.
+    pub device: String,
+    /// Mini-batch size.
+    pub batch: usize,
+    /// Learners updating at once, one thread each.
+    pub agents: usize,
+    /// Updates done, all agents together.
+    pub updates: u32,
+    /// Updates per second, all agents together.
+    pub updates_per_s: f64,
+}
+
+/// Learner throughput: TD3 updates per second (400/300 networks of the config, observation 9,
+/// action 2 — a follower of approach 1) at `batch`, on `device`, with `agents` learners updating
+/// at once, one thread each, as `trainer train` runs the three roles on the CPU path (`agents =
+/// 1`: one learner alone), each running `engine` (on the CPU device `Burn` is the comparison for
+/// the hand-written update, [`crate::learn::td3::cpu`]). Every update reads its losses back, so
+/// each one is synchronised. The rate counts the updates of all agents (its inverse, the wall
 /// time per update, is what three learners cost per update when they share the cores).
 pub fn learner(
     cfg: &Config,
@@ -156,11 +173,11 @@ pub fn learner(
     device_name: &str,
     batch: usize,
     agents: usize,
-    burn_engine: bool,
+    engine: crate::learn::td3::LearnerEngine,
     min_secs: f64,
-) -> BenchRow {
+) -> LearnerRow {
     use crate::config::Td3Config;
-    use crate::learn::td3::{Batch, Td3};
+    use crate::learn::td3::{Batch, LearnerEngine, Td3};
     let td3 = Td3Config {
         batch_size: batch,
         ..cfg.train.td3.clone()
@@ -181,13 +198,7 @@ pub fn learner(
         demo: None,
     };
     let mut learners: Vec<Td3> = (0..agents)
-        .map(|_| {
-            if burn_engine {
-                Td3::new_burn(9, 2, td3.clone(), device)
-            } else {
-                Td3::new(9, 2, td3.clone(), device)
-            }
-        })
+        .map(|_| Td3::with_engine(9, 2, td3.clone(), device, engine))
         .collect();
     for l in &mut learners {
         l.update(&b);
@@ -215,29 +226,33 @@ pub fn learner(
     });
     let secs = start.elapsed().as_secs_f64();
     let updates: u32 = counts.iter().sum();
-    BenchRow {
-        backend: format!("td3-update x{agents}"),
+    LearnerRow {
+        learner: match engine {
+            LearnerEngine::Cpu => "shoal CPU learner".into(),
+            LearnerEngine::Burn => "burn autodiff".into(),
+        },
         device: device_name.into(),
-        envs: batch,
-        steps: updates,
-        formation_steps_per_s: updates as f64 / secs,
-        auv_steps_per_s: f64::NAN,
+        batch,
+        agents,
+        updates,
+        updates_per_s: updates as f64 / secs,
     }
 }
 
-/// A Markdown table of learner rows (`envs` holds the batch size, the rate is updates/s).
-pub fn learner_markdown(rows: &[BenchRow]) -> String {
+/// A Markdown table of learner rows.
+pub fn learner_markdown(rows: &[LearnerRow]) -> String {
     let mut s = String::from(
-        "| batch | device | agents at once | updates/s (all agents) | wall ms per update |\n|---:|---|---:|---:|---:|\n",
+        "| batch | learner | device | agents at once | updates/s (all agents) | wall ms per update |\n|---:|---|---|---:|---:|---:|\n",
     );
     for r in rows {
         s += &format!(
-            "| {} | {} | {} | {:.1} | {:.1} |\n",
-            r.envs,
+            "| {} | {} | {} | {} | {:.1} | {:.1} |\n",
+            r.batch,
+            r.learner,
             r.device,
-            r.backend.trim_start_matches("td3-update x"),
-            r.formation_steps_per_s,
-            1000.0 / r.formation_steps_per_s
+            r.agents,
+            r.updates_per_s,
+            1000.0 / r.updates_per_s
         );
     }
     s

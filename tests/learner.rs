@@ -7,7 +7,7 @@
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use shoal::learn::replay::Replay;
 use shoal::config::Td3Config;
-use shoal::learn::td3::{Batch, Td3};
+use shoal::learn::td3::{Batch, LearnerEngine, Td3};
 
 mod common;
 use common::TempDir;
@@ -197,9 +197,9 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             bc_weight: bc,
             ..Td3Config::default()
         };
-        let mut oracle = Td3::new_burn(9, 2, cfg.clone(), &device).seeded(5, 1);
+        let mut oracle = Td3::with_engine(9, 2, cfg.clone(), &device, LearnerEngine::Burn).seeded(5, 1);
         let mut cpu = Td3::new(9, 2, cfg.clone(), &device).seeded(5, 1);
-        assert!(cpu.is_cpu_engine() && !oracle.is_cpu_engine());
+        assert!(cpu.engine() == LearnerEngine::Cpu && oracle.engine() == LearnerEngine::Burn);
         cpu.start_from(&oracle);
         assert_eq!(cpu.actor_params(), oracle.actor_params());
         let start = cpu.actor_params();
@@ -269,7 +269,7 @@ fn checkpoints_round_trip_within_and_across_learner_engines() {
     replay.push(&s);
     let make = |burn: bool| {
         let t = if burn {
-            Td3::new_burn(2, 2, cfg.clone(), &device)
+            Td3::with_engine(2, 2, cfg.clone(), &device, LearnerEngine::Burn)
         } else {
             Td3::new(2, 2, cfg.clone(), &device)
         };

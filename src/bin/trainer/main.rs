@@ -412,6 +412,7 @@ fn bench(
     learner: bool,
 ) -> Result<(), InputError> {
     use shoal::gpu::device::{Opened, open};
+    use shoal::learn::td3::LearnerEngine;
     if !(secs.is_finite() && secs > 0.0) {
         return Err(InputError::new(format!("--secs: must be > 0 (got {secs})")));
     }
@@ -447,23 +448,22 @@ fn bench(
         for batch in [256, 4096] {
             // One learner alone, then the three roles at once (one thread each), as training runs
             // them on the CPU path; a wgpu device queues the agents in turn, so it gets one row.
-            for (name, burn_engine) in [("shoal CPU learner", false), ("burn flex autodiff", true)]
-            {
+            for engine in [LearnerEngine::Cpu, LearnerEngine::Burn] {
                 for agents in [1, 3] {
                     learners.push(shoal::bench::learner(
-                        &cfg,
-                        &flex,
-                        name,
-                        batch,
-                        agents,
-                        burn_engine,
-                        secs,
+                        &cfg, &flex, "CPU (flex)", batch, agents, engine, secs,
                     ));
                 }
             }
             if let Some(Opened::Wgpu(d)) = &wgpu {
                 learners.push(shoal::bench::learner(
-                    &cfg, &d.device, &d.name, batch, 1, true, secs,
+                    &cfg,
+                    &d.device,
+                    &d.name,
+                    batch,
+                    1,
+                    LearnerEngine::Burn,
+                    secs,
                 ));
             }
         }

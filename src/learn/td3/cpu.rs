@@ -17,6 +17,7 @@
 
 use crate::sim::rng::{Key, Stream, normal};
 use crate::config::Td3Config;
+use crate::learn::td3::batch::UpdateStats;
 
 /// One fully connected ReLU network's parameters (see the module docs for the layout).
 #[derive(Clone, Debug, PartialEq)]
@@ -469,15 +470,6 @@ fn concat(out: &mut Vec<f32>, obs: &[f32], act: &[f32], rows: usize) {
     }
 }
 
-/// What [`Learner::update`] reports (see [`crate::learn::td3::UpdateStats`]).
-pub struct Stats {
-    /// Mean of the two critics' squared TD errors.
-    pub critic_loss: f32,
-    /// The actor's loss when it was updated.
-    pub actor_loss: Option<f32>,
-    /// Mean Q1 on the batch before the step.
-    pub q_mean: f32,
-}
 
 impl Learner {
     /// A learner from initial networks (the targets start as copies).
@@ -550,7 +542,7 @@ impl Learner {
 
     /// One TD3 update (the same schedule as [`crate::learn::td3::Td3::update`]; `updates` is the count
     /// before this one, `key` the update's generator key).
-    pub fn update(&mut self, b: &HostBatch, cfg: &Td3Config, updates: u64, key: Key) -> Stats {
+    pub fn update(&mut self, b: &HostBatch, cfg: &Td3Config, updates: u64, key: Key) -> UpdateStats {
         let rows = b.reward.len();
         let obs_dim = b.obs.len() / rows;
         // ── TD target ──
@@ -640,7 +632,7 @@ impl Learner {
                 polyak(t, &c.net, cfg.tau);
             }
         }
-        Stats {
+        UpdateStats {
             critic_loss,
             actor_loss,
             q_mean,

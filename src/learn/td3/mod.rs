@@ -10,7 +10,10 @@
 //! `y = r + γ (1 − terminated) min(Q1', Q2')(s', clip(μ'(s') + clip(ε, ±c), ±1))` bootstraps through
 //! truncation: a time limit is not a terminal state.
 
+pub mod batch;
 pub mod cpu;
+
+pub use batch::{Batch, UpdateStats};
 
 use crate::config::Td3Config;
 use crate::gpu::launch::host;
@@ -71,34 +74,6 @@ impl Twin {
     }
 }
 
-/// A sampled mini-batch, on the learner's (non-autodiff) device.
-#[derive(Clone, Debug)]
-pub struct Batch {
-    /// `B × obs_dim`.
-    pub obs: Tensor<2>,
-    /// `B × act_dim`, in `[-1, 1]`.
-    pub act: Tensor<2>,
-    /// `B × 1`.
-    pub reward: Tensor<2>,
-    /// `B × obs_dim`: the observation the step reached (the env's `final_obs`).
-    pub next_obs: Tensor<2>,
-    /// `B × 1`: 1 where the step terminated the episode (not where it was truncated).
-    pub terminated: Tensor<2>,
-    /// `B × 1`: 1 where the action was a demonstration's (`train.guide_envs`); `None` = none.
-    pub demo: Option<Tensor<2>>,
-}
-
-/// Losses of one update.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct UpdateStats {
-    /// Mean of the two critics' squared TD errors.
-    pub critic_loss: f32,
-    /// `−mean Q1(s, μ(s))`, when the actor was updated this time.
-    pub actor_loss: Option<f32>,
-    /// Mean Q1 on the batch.
-    pub q_mean: f32,
-}
-
 /// The burn networks and optimisers of the autodiff engine.
 struct BurnParts {
     actor: Mlp,
@@ -109,7 +84,28 @@ struct BurnParts {
     critic_opt: ModuleOptimizer,
 }
 
-/// How a learner computes its update.
+/// Which implementation of the update a learner runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LearnerEngine {
+    /// burn's autodiff, on the learner's device (any device; the GPU path).
+    Burn,
+    /// The hand-written update of [`cpu`] on the host (about twice burn `flex`'s speed there).
+    Cpu,
+}
+
+impl LearnerEngine {
+    /// The engine a learner on `device` runs by default: `Cpu` on the CPU device
+    /// (`Device::flex()`), `Burn` elsewhere.
+    pub fn for_device(device: &Device) -> LearnerEngine {
+        if *device == Device::flex() {
+            LearnerEngine::Cpu
+        } else {
+            LearnerEngine::Burn
+        }
+    }
+}
+
+/// A learner's networks and optimisers, per engine.
 enum Engine {
     /// burn autodiff on the learner's device (any device; the GPU path).
     Burn(Box<BurnParts>),
@@ -171,30 +167,23 @@ fn with_params<M: Module>(m: M, params: &[&[f32]]) -> M {
 }
 
 impl Td3 {
-    /// A learner for `obs_dim` → `act_dim` on `device` (the non-autodiff device). On the CPU
-    /// device (`Device::flex()`) it runs the hand-written update of [`crate::learn::td3::cpu`]; on any
-    /// other device it trains burn modules on the device's autodiff view. Both start from the same
-    /// draws of the device generator, so a seed gives the same initial networks either way.
+    /// A learner for `obs_dim` → `act_dim` on `device` (the non-autodiff device), with the engine
+    /// [`LearnerEngine::for_device`] picks: the hand-written update on the CPU device, burn's
+    /// autodiff on any other. Both engines start from the same draws of the device generator, so
+    /// a seed gives the same initial networks either way.
     pub fn new(obs_dim: usize, act_dim: usize, cfg: Td3Config, device: &Device) -> Self {
-        if *device == Device::flex() {
-            Self::with_engine(obs_dim, act_dim, cfg, device, false)
-        } else {
-            Self::with_engine(obs_dim, act_dim, cfg, device, true)
-        }
+        Self::with_engine(obs_dim, act_dim, cfg, device, LearnerEngine::for_device(device))
     }
 
-    /// A learner that trains burn modules with burn's autodiff on any device, the CPU included
-    /// (the oracle of the CPU update's equivalence test, and the baseline of its benchmark).
-    pub fn new_burn(obs_dim: usize, act_dim: usize, cfg: Td3Config, device: &Device) -> Self {
-        Self::with_engine(obs_dim, act_dim, cfg, device, true)
-    }
-
-    fn with_engine(
+    /// A learner with the engine named: `Burn` runs on any device, the CPU included (the oracle of
+    /// the CPU update's equivalence test, and the baseline of its benchmark); `Cpu` computes on
+    /// the host and is meant for the CPU device.
+    pub fn with_engine(
         obs_dim: usize,
         act_dim: usize,
         cfg: Td3Config,
         device: &Device,
-        burn: bool,
+        engine: LearnerEngine,
     ) -> Self {
         let ad = device.clone().autodiff();
         let actor = Mlp::new(obs_dim, act_dim, cfg.hidden, &ad);
@@ -202,7 +191,7 @@ impl Td3 {
             q1: Mlp::new(obs_dim + act_dim, 1, cfg.hidden, &ad),
             q2: Mlp::new(obs_dim + act_dim, 1, cfg.hidden, &ad),
         };
-        let engine = if burn {
+        let engine = if engine == LearnerEngine::Burn {
             Engine::Burn(Box::new(BurnParts {
                 actor_target: actor.valid(),
                 critic_target: critic.valid(),
@@ -235,9 +224,12 @@ impl Td3 {
         }
     }
 
-    /// Whether this learner runs the hand-written CPU update.
-    pub fn is_cpu_engine(&self) -> bool {
-        matches!(self.engine, Engine::Cpu { .. })
+    /// The engine this learner runs.
+    pub fn engine(&self) -> LearnerEngine {
+        match self.engine {
+            Engine::Burn(_) => LearnerEngine::Burn,
+            Engine::Cpu { .. } => LearnerEngine::Cpu,
+        }
     }
 
     /// Keys this learner's random draws: `(seed, agent)` set apart, the update counter advancing.
@@ -329,12 +321,7 @@ impl Td3 {
                     terminated: &terminated,
                     demo: demo.as_deref(),
                 };
-                let s = learner.update(&hb, &self.cfg, self.updates, key);
-                UpdateStats {
-                    critic_loss: s.critic_loss,
-                    actor_loss: s.actor_loss,
-                    q_mean: s.q_mean,
-                }
+                learner.update(&hb, &self.cfg, self.updates, key)
             }
         };
         self.updates += 1;
