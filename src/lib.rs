@@ -8,6 +8,7 @@
 //! - [`sim`]: the CPU reference — generator, plant, geometry, rewards, the batched environment,
 //!   `simulate` and `rollout`.
 //! - [`gpu`]: the wgpu device and the WGSL twin of the environment (kernels in `gpu/shaders/`).
+//! - [`vec_env`]: one vectorised-environment interface over the CPU reference and the WGSL twin.
 //! - [`runlog`]: run directories (lock, checkpoint pointer, logs consistent on resume) and
 //!   TensorBoard files.
 //! - [`learn`]: TD3 (burn autodiff and the hand-written CPU update), replay, exploration noise,
@@ -16,7 +17,7 @@
 //!   scenarios.
 //! - [`train`]: the training loop behind `trainer train`.
 //! - [`report`]: the paper's figures, SVG and PNG plots.
-//! - [`bench`]: environment and learner throughput.
+//! - [`bench`](mod@bench): environment and learner throughput.
 //!
 //! The command line (all of clap) is the `trainer` binary, `src/bin/trainer/`.
 #![warn(missing_docs)]

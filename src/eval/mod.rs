@@ -393,7 +393,7 @@ pub struct EvalMetrics {
 }
 
 /// The estimates' JSON keys, value then interval, in output order.
-const ESTIMATE_KEYS: [(&str, &str); 12] = [
+pub const ESTIMATE_KEYS: [(&str, &str); 12] = [
     ("success_rate", "success_rate_ci95"),
     ("collision_rate", "collision_rate_ci95"),
     ("obstacle_collision_rate", "obstacle_collision_rate_ci95"),

@@ -2,7 +2,7 @@
 //!
 //! - `gpu`: a hardware wgpu adapter (discrete, else integrated).
 //! - `software`: a CPU wgpu adapter such as Mesa's lavapipe — how CI proves the WGSL path.
-//! - `cpu`: the CPU reference environment, the hand-written CPU learner (`td3_cpu`) and burn's
+//! - `cpu`: the CPU reference environment, the hand-written CPU learner (`learn::td3::cpu`) and burn's
 //!   `flex` backend for the replay ring and acting tensors.
 //! - `auto`: `gpu` when a hardware adapter exists, else `cpu`, saying so in one line.
 //!

@@ -3,7 +3,7 @@
 //! client so learners on the same device read transitions with no host copy.
 //!
 //! Kernels: `shaders/params.wgsl` + `rng.wgsl` + `common.wgsl` + `env.wgsl`, joined by
-//! [`render`] with one of two entry-point bodies (reset or step). One invocation handles one
+//! [`crate::gpu::kernels::render`] with one of two entry-point bodies (reset or step). One invocation handles one
 //! formation: all RK4 substeps of a decision run in one dispatch.
 //!
 //! Per-row state is one flat `f32` slice of [`Layout::stride`] values (vehicles, navigation

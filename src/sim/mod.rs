@@ -5,7 +5,7 @@
 //! - [`vehicle`]: the REMUS 3-DOF plant, ocean current, RK4.
 //! - [`geometry`]: angle wrapping, formation geometry, circumcircle, sonar slots.
 //! - [`reward`]: the reward terms of eqs 11–19.
-//! - [`env`]: the batched formation environment (resets, observations, rewards, events).
+//! - [`env`](mod@env): the batched formation environment (resets, observations, rewards, events).
 //! - [`simulate`]: one vehicle, open loop, behind `trainer simulate`.
 //! - [`rollout`]: a batch under a random policy, behind `trainer rollout`.
 

@@ -3,7 +3,7 @@
 //! path; the WGSL environment and wgpu learners on one device on the GPU path).
 //!
 //! [`run`] reads top to bottom like CleanRL's `td3_continuous_action.py`: act → step → store →
-//! update → log → checkpoint, each a named step of a [`Session`] (its setup included). Every
+//! update → log → checkpoint, each a named step of a `Session` (its setup included). Every
 //! follower of a side shares that side's agent (so a five-vehicle tree trains with the same three
 //! agents).
 //!

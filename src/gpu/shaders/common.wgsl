@@ -1,4 +1,4 @@
-// shoal — WGSL twins of src/vehicle.rs, src/geometry.rs and src/reward.rs (needs rng.wgsl for the
+// shoal — WGSL twins of src/sim/vehicle.rs, src/sim/geometry.rs and src/sim/reward.rs (needs rng.wgsl for the
 // constants and params.wgsl + a `params` binding). Every function has a Rust twin of the same name
 // and keeps its order of operations; the host joins the files (`kernels::render`).
 // Generated constants (gpu::kernels::shared_constants): MAX_SLOTS, NUM_TERMS, T_*, COLLINEAR_SIN.

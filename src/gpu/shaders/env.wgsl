@@ -1,7 +1,7 @@
-// shoal — WGSL twin of src/env.rs: one invocation steps (or resets) one formation.
+// shoal — WGSL twin of src/sim/env.rs: one invocation steps (or resets) one formation.
 // Appended to params.wgsl + common.wgsl by the host (`kernels::render`), which fills in the
 // workgroup size and the entry point's body (reset or step).
-// Bindings follow the argument order of `WgslEnv::launch` (src/wgsl_env.rs); all read_write
+// Bindings follow the argument order of `WgslEnv::launch` (src/gpu/wgsl_env.rs); all read_write
 // (burn's pooled buffers conflict with read-only bindings).
 // Twins: reset_row, place_obstacles, fill_history, measured, step_row, is_terminal, check_events,
 // gauss_markov_step, update_disturbances, reward_terms, total_reward, delay_substeps, sense, observe.

@@ -1,4 +1,4 @@
-// shoal — WGSL twin of src/noise.rs: Ornstein–Uhlenbeck exploration noise (paper eq. 24) added to
+// shoal — WGSL twin of src/learn/noise.rs: Ornstein–Uhlenbeck exploration noise (paper eq. 24) added to
 // the actors' outputs on the device. One invocation per action component. Appended to rng.wgsl.
 
 struct OuParams {

@@ -1,4 +1,4 @@
-// shoal — the static parameters of a batch, uploaded once. Twin of `GpuParams` in src/wgsl_env.rs
+// shoal — the static parameters of a batch, uploaded once. Twin of `GpuParams` in src/gpu/wgsl_env.rs
 // (same fields, same order, all 4-byte scalars or arrays of them, so there is no padding); a test
 // checks the two layouts with naga.
 

@@ -1,5 +1,5 @@
 // shoal — test kernel: raw generator draws for a list of keys, to prove `draw_u32` bit-exact
-// against src/rng.rs. Appended to rng.wgsl.
+// against src/sim/rng.rs. Appended to rng.wgsl.
 
 @group(0) @binding(0) var<storage, read_write> keys: array<u32>;  // 6 words a draw: seed lo, seed hi, env, step, stream, index
 @group(0) @binding(1) var<storage, read_write> draws: array<u32>; // 4 words a draw: u32, bits of uniform01, normal, uniform_range(-3, 5)

@@ -1,4 +1,4 @@
-// shoal — WGSL twin of src/rng.rs: the counter-based generator, bit-exact on the integer draws.
+// shoal — WGSL twin of src/sim/rng.rs: the counter-based generator, bit-exact on the integer draws.
 // Stand-alone (no bindings), so every kernel can include it.
 // Generated constants (gpu::kernels::shared_constants): PAIR_BIT, STREAM_*.
 
