@@ -12,10 +12,10 @@ use burn::tensor::{Tensor, TensorData};
 use serde::Serialize;
 
 use crate::config::Config;
-use crate::gpu::device::WgpuDevice;
-use crate::sim::env::{BatchedEnv, random_actions};
 use crate::error::InputError;
+use crate::gpu::device::WgpuDevice;
 use crate::gpu::wgsl_env::WgslEnv;
+use crate::sim::env::{BatchedEnv, random_actions};
 
 /// One measurement.
 #[derive(Clone, Debug, Serialize)]

@@ -155,7 +155,6 @@ impl Preset {
             Preset::Prestero => "prestero",
         }
     }
-
 }
 
 /// The paper's two obstacle-avoidance approaches, written `1` and `2` in config files, on the
@@ -897,7 +896,12 @@ impl Config {
             1.0,
             1e12,
         )?;
-        range("train.eval_episodes", t.eval_episodes as f64, 0.0, MAX_EPISODES as f64)?;
+        range(
+            "train.eval_episodes",
+            t.eval_episodes as f64,
+            0.0,
+            MAX_EPISODES as f64,
+        )?;
         range(
             "train.obstacles_from_step",
             t.obstacles_from_step as f64,
@@ -911,8 +915,18 @@ impl Config {
             (self.envs as f64 - 1.0).max(0.0),
         )?;
         let l = &t.td3;
-        range("train.td3.hidden[0]", l.hidden[0] as f64, 1.0, MAX_HIDDEN as f64)?;
-        range("train.td3.hidden[1]", l.hidden[1] as f64, 1.0, MAX_HIDDEN as f64)?;
+        range(
+            "train.td3.hidden[0]",
+            l.hidden[0] as f64,
+            1.0,
+            MAX_HIDDEN as f64,
+        )?;
+        range(
+            "train.td3.hidden[1]",
+            l.hidden[1] as f64,
+            1.0,
+            MAX_HIDDEN as f64,
+        )?;
         range("train.td3.actor_lr", l.actor_lr, 1e-8, 1.0)?;
         range("train.td3.critic_lr", l.critic_lr, 1e-8, 1.0)?;
         range("train.td3.gamma", l.gamma as f64, 0.0, 1.0)?;
@@ -997,11 +1011,19 @@ pub(crate) fn range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), (Stri
     if value.is_finite() && value >= lo && value <= hi {
         Ok(())
     } else if value.is_nan() || value.is_infinite() {
-        Err((key.to_string(), format!("is not a finite number (got {value})")))
+        Err((
+            key.to_string(),
+            format!("is not a finite number (got {value})"),
+        ))
     } else {
         Err((
             key.to_string(),
-            format!("must be in [{}, {}] (got {})", show(lo), show(hi), show(value)),
+            format!(
+                "must be in [{}, {}] (got {})",
+                show(lo),
+                show(hi),
+                show(value)
+            ),
         ))
     }
 }

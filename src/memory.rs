@@ -99,14 +99,28 @@ mod tests {
     #[test]
     fn the_error_names_the_largest_part_with_the_bytes_needed_and_available() {
         let needs = [
-            Need { key: "a.small", what: "small", bytes: 1e6 },
-            Need { key: "b.large", what: "large", bytes: 30e9 },
+            Need {
+                key: "a.small",
+                what: "small",
+                bytes: 1e6,
+            },
+            Need {
+                key: "b.large",
+                what: "large",
+                bytes: 30e9,
+            },
         ];
         let e = check(&needs, Some(24e9), "c.toml").unwrap_err().to_string();
         assert!(e.starts_with("c.toml: key `b.large`"), "{e}");
-        assert!(e.contains("30001000000 bytes") && e.contains("24000000000 bytes (24.0 GB)"), "{e}");
+        assert!(
+            e.contains("30001000000 bytes") && e.contains("24000000000 bytes (24.0 GB)"),
+            "{e}"
+        );
         assert!(!e.contains('\n'));
         assert!(check(&needs, Some(31e9), "c.toml").is_ok());
-        assert!(check(&needs, None, "c.toml").is_ok(), "unknown availability: no check");
+        assert!(
+            check(&needs, None, "c.toml").is_ok(),
+            "unknown availability: no check"
+        );
     }
 }

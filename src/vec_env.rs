@@ -170,7 +170,12 @@ impl VecEnv {
                     tensor2(o.final_obs.clone(), n, p.obs_row, device),
                     tensor2(o.reward.clone(), n, nveh, device),
                     tensor2(o.terms.clone(), n, nveh * NUM_TERMS, device),
-                    (o.terminated.clone(), o.truncated.clone(), o.events.clone(), o.episode_length.clone()),
+                    (
+                        o.terminated.clone(),
+                        o.truncated.clone(),
+                        o.events.clone(),
+                        o.episode_length.clone(),
+                    ),
                     o.episode_return.clone(),
                     None,
                 )

@@ -150,7 +150,11 @@ fn a_config_that_cannot_fit_in_memory_names_the_key_and_both_byte_counts() {
         .unwrap();
     assert_input_error(
         &o,
-        &["key `train.replay_size`", "bytes", "2000000000 bytes (2.0 GB) are available"],
+        &[
+            "key `train.replay_size`",
+            "bytes",
+            "2000000000 bytes (2.0 GB) are available",
+        ],
     );
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
@@ -158,12 +162,20 @@ fn a_config_that_cannot_fit_in_memory_names_the_key_and_both_byte_counts() {
         "no run directory is made"
     );
     // The documented maxima are what validation enforces.
-    let cfg = write(dir.path(), "max.toml", "[train]\nreplay_size = 1000000000\n");
+    let cfg = write(
+        dir.path(),
+        "max.toml",
+        "[train]\nreplay_size = 1000000000\n",
+    );
     assert_input_error(
         &trainer(&["rollout", "--config", &cfg, "--steps", "1"]),
         &["train.replay_size", "100000000"],
     );
-    let cfg = write(dir.path(), "wide.toml", "[train.td3]\nhidden = [65536, 65536]\n");
+    let cfg = write(
+        dir.path(),
+        "wide.toml",
+        "[train.td3]\nhidden = [65536, 65536]\n",
+    );
     assert_input_error(
         &trainer(&["rollout", "--config", &cfg, "--steps", "1"]),
         &["train.td3.hidden[0]", "[1, 4096]"],
@@ -174,12 +186,28 @@ fn a_config_that_cannot_fit_in_memory_names_the_key_and_both_byte_counts() {
 fn over_long_arrays_and_tables_given_as_arrays_are_rejected_by_key() {
     let dir = TempDir::new("cli-shape");
     for (text, key, what) in [
-        ("[train.td3]\nhidden = [64, 64, 64]\n", "train.td3.hidden", "invalid length 3"),
-        ("[formation]\nleader_start = [250, 250, 999]\n", "formation.leader_start", "invalid length 3"),
+        (
+            "[train.td3]\nhidden = [64, 64, 64]\n",
+            "train.td3.hidden",
+            "invalid length 3",
+        ),
+        (
+            "[formation]\nleader_start = [250, 250, 999]\n",
+            "formation.leader_start",
+            "invalid length 3",
+        ),
         ("[train]\ntd3 = []\n", "train.td3", "expected a table"),
-        ("vehicle = [\"prestero\", 0.2]\n", "vehicle", "expected a table"),
+        (
+            "vehicle = [\"prestero\", 0.2]\n",
+            "vehicle",
+            "expected a table",
+        ),
         ("current = []\n", "current", "expected a table"),
-        ("[[formation.followers]]\nstart = [1, 2, 3]\n", "formation.followers[0].start", "invalid length 3"),
+        (
+            "[[formation.followers]]\nstart = [1, 2, 3]\n",
+            "formation.followers[0].start",
+            "invalid length 3",
+        ),
     ] {
         let cfg = write(dir.path(), "s.toml", text);
         assert_input_error(
@@ -194,10 +222,17 @@ fn over_long_arrays_and_tables_given_as_arrays_are_rejected_by_key() {
     );
     assert_input_error(
         &trainer(&["rollout", "--config", &cfg, "--steps", "1"]),
-        &["train.td3.batch_size", "must not exceed train.replay_size = 100"],
+        &[
+            "train.td3.batch_size",
+            "must not exceed train.replay_size = 100",
+        ],
     );
     // Values print as written, not as f32 noise widened to f64.
-    let cfg = write(dir.path(), "v.toml", "[vehicle]\ndt = 0.1\n[env]\ndecision_interval = 20.1\n");
+    let cfg = write(
+        dir.path(),
+        "v.toml",
+        "[vehicle]\ndt = 0.1\n[env]\ndecision_interval = 20.1\n",
+    );
     let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
     assert_input_error(&o, &["env.decision_interval", "got 20.1)"]);
     assert!(!stderr(&o).contains("0000001"), "{}", stderr(&o));
@@ -213,15 +248,31 @@ fn scenario_error(dir: &Path, body: &str, must: &[&str]) {
 fn impossible_scenarios_are_one_line_naming_the_key_as_written() {
     let dir = TempDir::new("cli-scen");
     let d = dir.path();
-    scenario_error(d, "name = \"a\"\ntarget = [250, 450]\nepisodes = 1000000000\n", &["`episodes`", "[1, 1000000]"]);
-    scenario_error(d, "name = \"\"\ntarget = [250, 450]\n", &["`name`", "empty"]);
-    scenario_error(d, "name = \"a\"\ntarget = [250, 450]\nobstacles = [[900, 900, 10]]\n", &["obstacles[0]", "wholly outside"]);
+    scenario_error(
+        d,
+        "name = \"a\"\ntarget = [250, 450]\nepisodes = 1000000000\n",
+        &["`episodes`", "[1, 1000000]"],
+    );
+    scenario_error(
+        d,
+        "name = \"\"\ntarget = [250, 450]\n",
+        &["`name`", "empty"],
+    );
+    scenario_error(
+        d,
+        "name = \"a\"\ntarget = [250, 450]\nobstacles = [[900, 900, 10]]\n",
+        &["obstacles[0]", "wholly outside"],
+    );
     scenario_error(
         d,
         "name = \"a\"\ntarget = [250, 450]\nleader = [250, 250, 90]\nfollowers = [[250, 250, 90], [280, 220, 90]]\n",
         &["followers[0]", "on top of"],
     );
-    scenario_error(d, "name = \"a\"\ntarget = [250, 251]\nleader = [250, 250, 90]\n", &["`target`", "target radius"]);
+    scenario_error(
+        d,
+        "name = \"a\"\ntarget = [250, 251]\nleader = [250, 250, 90]\n",
+        &["`target`", "target radius"],
+    );
     scenario_error(
         d,
         "name = \"a\"\ntarget = [250, 450]\ncurrent = { speed = -0.2, direction_deg = 0 }\n",
@@ -232,11 +283,27 @@ fn impossible_scenarios_are_one_line_naming_the_key_as_written() {
         "name = \"a\"\ntarget = [250, 450]\ncurrent = { speed = 2.5, direction_deg = 0, speed_variation = 0.5 }\n",
         &["key `current.speed_variation`"],
     );
-    scenario_error(d, "name = \"a\"\ntarget = [250, 450]\nleader = [250, 250, nan]\n", &["`leader`", "heading is not a finite number"]);
-    scenario_error(d, "name = \"a\"\ntarget = [250, 450]\ncurrent = []\n", &["`scenario[0].current`", "expected a table"]);
-    scenario_error(d, "name = \"a\"\ntarget = [250, 450, 3]\n", &["`scenario[0].target`", "invalid length 3"]);
+    scenario_error(
+        d,
+        "name = \"a\"\ntarget = [250, 450]\nleader = [250, 250, nan]\n",
+        &["`leader`", "heading is not a finite number"],
+    );
+    scenario_error(
+        d,
+        "name = \"a\"\ntarget = [250, 450]\ncurrent = []\n",
+        &["`scenario[0].current`", "expected a table"],
+    );
+    scenario_error(
+        d,
+        "name = \"a\"\ntarget = [250, 450, 3]\n",
+        &["`scenario[0].target`", "invalid length 3"],
+    );
     // A byte-order mark is not an error.
-    let f = write(d, "bom.toml", "\u{feff}[[scenario]]\nname = \"a\"\ntarget = [250, 450]\n");
+    let f = write(
+        d,
+        "bom.toml",
+        "\u{feff}[[scenario]]\nname = \"a\"\ntarget = [250, 450]\n",
+    );
     let o = trainer(&["eval", "--baseline", "--scenarios", &f, "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
@@ -244,32 +311,71 @@ fn impossible_scenarios_are_one_line_naming_the_key_as_written() {
 #[test]
 fn simulate_bounds_its_step_and_length_and_rejects_a_segment_shorter_than_a_step() {
     let dir = TempDir::new("cli-simb");
-    let ok = write(dir.path(), "ok.csv", "\u{feff}t_end,x_prop,rudder_deg\n1,5,0\n");
+    let ok = write(
+        dir.path(),
+        "ok.csv",
+        "\u{feff}t_end,x_prop,rudder_deg\n1,5,0\n",
+    );
     let o = trainer(&["simulate", "--actions", &ok]);
-    assert!(o.status.success(), "a BOM before the header: {}", stderr(&o));
+    assert!(
+        o.status.success(),
+        "a BOM before the header: {}",
+        stderr(&o)
+    );
     assert_eq!(String::from_utf8_lossy(&o.stdout).lines().count(), 1 + 11);
-    assert_input_error(&trainer(&["simulate", "--actions", &ok, "--dt", "1e-30"]), &["--dt", "[0.001, 1]"]);
+    assert_input_error(
+        &trainer(&["simulate", "--actions", &ok, "--dt", "1e-30"]),
+        &["--dt", "[0.001, 1]"],
+    );
     let huge = write(dir.path(), "huge.csv", "3e38,5,0\n");
-    assert_input_error(&trainer(&["simulate", "--actions", &huge]), &["huge.csv:1", "t_end", "10000000 integration steps"]);
+    assert_input_error(
+        &trainer(&["simulate", "--actions", &huge]),
+        &["huge.csv:1", "t_end", "10000000 integration steps"],
+    );
     let long = write(dir.path(), "long.csv", "1e7,5,0\n");
-    assert_input_error(&trainer(&["simulate", "--actions", &long]), &["long.csv:1", "t_end"]);
+    assert_input_error(
+        &trainer(&["simulate", "--actions", &long]),
+        &["long.csv:1", "t_end"],
+    );
     let short = write(dir.path(), "short.csv", "0.04,5,0\n10,5,0\n");
-    assert_input_error(&trainer(&["simulate", "--actions", &short]), &["short.csv:1", "shorter than one integration step"]);
+    assert_input_error(
+        &trainer(&["simulate", "--actions", &short]),
+        &["short.csv:1", "shorter than one integration step"],
+    );
 }
 
 #[test]
 fn thread_counts_run_names_and_usage_errors_are_one_line() {
     assert_input_error(
-        &trainer(&["rollout", "--threads", "100000", "--steps", "1", "--envs", "4"]),
+        &trainer(&[
+            "rollout",
+            "--threads",
+            "100000",
+            "--steps",
+            "1",
+            "--envs",
+            "4",
+        ]),
         &["--threads", "[0, 256]"],
     );
     assert_input_error(
-        &trainer(&["export", "--run", "/nonexistent/run", "--out", "/nonexistent/out"]),
+        &trainer(&[
+            "export",
+            "--run",
+            "/nonexistent/run",
+            "--out",
+            "/nonexistent/out",
+        ]),
         &["--run /nonexistent/run"],
     );
     let o = trainer(&["export", "--run", "/nonexistent/run", "--out", "/x"]);
     assert!(!stderr(&o).contains("--policy"), "{}", stderr(&o));
-    for args in [&["--bogus"][..], &["eval", "--episodes", "many"], &["simulate"], &["rollout", "--steps"]] {
+    for args in [
+        &["--bogus"][..],
+        &["eval", "--episodes", "many"],
+        &["simulate"],
+        &["rollout", "--steps"],
+    ] {
         let o = trainer(args);
         assert_input_error(&o, &["trainer --help"]);
     }

@@ -7,16 +7,15 @@ use std::path::{Path, PathBuf};
 
 use burn::tensor::{Device, Tensor, TensorData};
 use shoal::config::Config;
-use shoal::sim::env::event;
+use shoal::config::Td3Config;
+use shoal::eval::scenario::{self, Scenario};
 use shoal::eval::{Controller, EpisodeRecord, Request, metrics, run, wilson};
 use shoal::learn::policy::{Policy, PolicyMeta, export, load, role_dims};
-use shoal::eval::scenario::{self, Scenario};
-use shoal::config::Td3Config;
 use shoal::learn::td3::Mlp;
+use shoal::sim::env::event;
 
 mod common;
 use common::{TempDir, assert_input_error, stderr, trainer};
-
 
 fn rec(events: u32, length: u32, path: f64, form: (f64, f64, u64)) -> EpisodeRecord {
     EpisodeRecord {
@@ -136,7 +135,14 @@ fn scenario_files_reject_unknown_keys_and_impossible_scenes() {
         "[[scenario]]\nname = \"a\"\ntarget = [250.0, 450.0]\nobstacle = [[1.0, 2.0, 3.0]]\n",
     );
     let o = trainer(&["eval", "--baseline", "--scenarios", &typo]);
-    assert_input_error(&o, &["typo.toml", "obstacle", "unknown key `scenario[0].obstacle`"]);
+    assert_input_error(
+        &o,
+        &[
+            "typo.toml",
+            "obstacle",
+            "unknown key `scenario[0].obstacle`",
+        ],
+    );
     let on_start = w(
         "on_start.toml",
         "[[scenario]]\nname = \"blocked\"\ntarget = [250.0, 450.0]\nobstacles = [[250.0, 255.0, 8.0]]\n",
@@ -170,7 +176,11 @@ fn baseline_flies_obstacle_free_scenarios_to_the_target_in_formation() {
         };
         let (recs, traces) = run(&req, &mut Controller::Baseline).unwrap();
         let m = metrics(&recs, 0.5);
-        assert_eq!(m.success_rate.value, 1.0, "{name}: events {:#x}", recs[0].events);
+        assert_eq!(
+            m.success_rate.value, 1.0,
+            "{name}: events {:#x}",
+            recs[0].events
+        );
         assert!(m.formation_dist_rmse_m.value < 3.0, "{name}: {m}");
         // The trace starts where the scenario says and ends near the target.
         let tr = &traces[0];
@@ -501,7 +511,10 @@ fn shipped_policy_flies(approach: u8, bar: f64) {
     let (recs, _) = run(&req, &mut Controller::Policy(&p, device)).unwrap();
     let m = metrics(&recs, 0.5);
     assert!(m.success_rate.value > bar, "approach {approach}: {m}");
-    assert!(m.formation_dist_rmse_m.value < 8.0, "approach {approach}: {m}");
+    assert!(
+        m.formation_dist_rmse_m.value < 8.0,
+        "approach {approach}: {m}"
+    );
 }
 
 #[test]
@@ -533,9 +546,10 @@ fn shipped_recipes_are_the_configs_the_shipped_policies_were_trained_with() {
     for a in [1, 2] {
         let recipe =
             Config::from_file(&root.join(format!("configs/shipped_approach{a}.toml"))).unwrap();
-        let mut trained = shoal::learn::policy::read_meta(&root.join(format!("policies/approach{a}")))
-            .unwrap()
-            .config;
+        let mut trained =
+            shoal::learn::policy::read_meta(&root.join(format!("policies/approach{a}")))
+                .unwrap()
+                .config;
         // What the command line sets, and approach 1's second stage (trained with current).
         trained.seed = recipe.seed;
         trained.train.steps = recipe.train.steps;

@@ -103,8 +103,15 @@ impl Tally {
         for o in self.other.iter().take(10) {
             println!("  {o}");
         }
-        assert!(self.other.is_empty(), "{kind}: {} bad cases", self.other.len());
-        assert!(self.accepted > 0 && self.clean_errors > 0, "{kind}: the mutations must reach both outcomes");
+        assert!(
+            self.other.is_empty(),
+            "{kind}: {} bad cases",
+            self.other.len()
+        );
+        assert!(
+            self.accepted > 0 && self.clean_errors > 0,
+            "{kind}: the mutations must reach both outcomes"
+        );
     }
 }
 
@@ -258,12 +265,22 @@ fn mutate(doc: &mut toml::Value, r: &mut StdRng) {
         // A huge (or negative) count where a count goes.
         4 => {
             const COUNTS: [&str; 10] = [
-                "envs", "episodes", "replay_size", "steps", "count", "max_steps", "batch_size",
-                "eval_episodes", "hidden", "obstacle_slots",
+                "envs",
+                "episodes",
+                "replay_size",
+                "steps",
+                "count",
+                "max_steps",
+                "batch_size",
+                "eval_episodes",
+                "hidden",
+                "obstacle_slots",
             ];
             let counts: Vec<&Vec<PathStep>> = all
                 .iter()
-                .filter(|p| matches!(p.last(), Some(PathStep::Key(k)) if COUNTS.contains(&k.as_str())))
+                .filter(
+                    |p| matches!(p.last(), Some(PathStep::Key(k)) if COUNTS.contains(&k.as_str())),
+                )
                 .collect();
             if !counts.is_empty() {
                 let p = counts[r.random_range(0..counts.len())].clone();
@@ -302,7 +319,10 @@ fn damage(text: &str, r: &mut StdRng) -> String {
             while !s.is_char_boundary(at) {
                 at -= 1;
             }
-            s.insert(at, ['[', ']', '=', '"', ',', '\n', '\0', 'é'][r.random_range(0..8)]);
+            s.insert(
+                at,
+                ['[', ']', '=', '"', ',', '\n', '\0', 'é'][r.random_range(0..8)],
+            );
         }
         3 => {
             let lines: Vec<&str> = s.lines().collect();
@@ -368,7 +388,11 @@ fn mutated_configs_validate_or_give_one_error_line() {
         tally.run(&text, || {
             let cfg = Config::from_toml(&text, "fuzz.toml").map_err(|e| e.to_string())?;
             let mut needs = shoal::train::budget::training_needs(&cfg);
-            needs.push(shoal::sim::env::memory_need(&cfg, cfg.envs as usize, "envs"));
+            needs.push(shoal::sim::env::memory_need(
+                &cfg,
+                cfg.envs as usize,
+                "envs",
+            ));
             shoal::memory::check(&needs, Some(24e9), "fuzz.toml").map_err(|e| e.to_string())?;
             step_a_little(&cfg)
         });
@@ -385,7 +409,8 @@ fn mutated_scenario_files_validate_or_give_one_error_line() {
     for _ in 0..cases() {
         let text = mutated_toml(&seed_texts, &mut r);
         tally.run(&text, || {
-            let list = shoal::eval::scenario::parse(&text, "fuzz.toml").map_err(|e| e.to_string())?;
+            let list =
+                shoal::eval::scenario::parse(&text, "fuzz.toml").map_err(|e| e.to_string())?;
             // Pose and step the first few the way `trainer eval` does.
             for s in list.iter().take(3) {
                 let cfg = s.config(&base, "fuzz.toml").map_err(|e| e.to_string())?;
@@ -424,14 +449,30 @@ fn mutated_simulate_schedules_validate_or_give_one_error_line() {
         "-5,5,0",
         "\u{feff}t_end,x_prop,rudder_deg",
     ];
-    let dts = [0.1f32, 0.01, 0.05, 1.0, 0.5, 0.1, 1e-3, 1e-7, 1e-30, 0.0, -0.1, 2.0, f32::NAN];
+    let dts = [
+        0.1f32,
+        0.01,
+        0.05,
+        1.0,
+        0.5,
+        0.1,
+        1e-3,
+        1e-7,
+        1e-30,
+        0.0,
+        -0.1,
+        2.0,
+        f32::NAN,
+    ];
     let mut r = rng(3);
     let mut tally = Tally::default();
     for _ in 0..cases() {
         // Half the schedules are well formed apart from the odd damaged row.
         let well_formed = r.random_range(0..2) == 0;
         let n = if well_formed { 0 } else { r.random_range(0..7) };
-        let mut text: Vec<String> = (0..n).map(|_| rows[r.random_range(0..rows.len())].to_string()).collect();
+        let mut text: Vec<String> = (0..n)
+            .map(|_| rows[r.random_range(0..rows.len())].to_string())
+            .collect();
         if well_formed || r.random_range(0..3) == 0 {
             // Increasing times of random size.
             let mut t = 0.0f64;
@@ -450,27 +491,50 @@ fn mutated_simulate_schedules_validate_or_give_one_error_line() {
         } else {
             damage(&text.join("\n"), &mut r)
         };
-        let dt = if well_formed { dts[r.random_range(0..6)] } else { dts[r.random_range(0..dts.len())] };
+        let dt = if well_formed {
+            dts[r.random_range(0..6)]
+        } else {
+            dts[r.random_range(0..dts.len())]
+        };
         let input = format!("dt {dt}: {text}");
         tally.run(&input, || {
             // The CLI's own bound on --dt, then the parser, then a bounded integration.
             if !(dt.is_finite()
                 && (shoal::sim::simulate::MIN_DT..=shoal::sim::simulate::MAX_DT).contains(&dt))
             {
-                return Err(format!("--dt: must be in [{}, {}] s (got {dt})", shoal::sim::simulate::MIN_DT, shoal::sim::simulate::MAX_DT));
+                return Err(format!(
+                    "--dt: must be in [{}, {}] s (got {dt})",
+                    shoal::sim::simulate::MIN_DT,
+                    shoal::sim::simulate::MAX_DT
+                ));
             }
-            let sched = shoal::sim::simulate::parse_schedule(&text, "fuzz.csv", dt).map_err(|e| e.to_string())?;
+            let sched = shoal::sim::simulate::parse_schedule(&text, "fuzz.csv", dt)
+                .map_err(|e| e.to_string())?;
             let t_end = sched.last().unwrap().t_end as f64;
             let steps = (t_end / dt as f64).round();
-            assert!(steps <= shoal::sim::simulate::MAX_STEPS as f64, "the step bound holds");
+            assert!(
+                steps <= shoal::sim::simulate::MAX_STEPS as f64,
+                "the step bound holds"
+            );
             // Stream at most 20 000 rows into a sink (a real run streams to a file).
             let mut sink = Vec::new();
             let short: Vec<_> = sched
                 .iter()
-                .map(|s| shoal::sim::simulate::Segment { t_end: s.t_end.min(2000.0 * dt), ..*s })
+                .map(|s| shoal::sim::simulate::Segment {
+                    t_end: s.t_end.min(2000.0 * dt),
+                    ..*s
+                })
                 .collect();
-            shoal::sim::simulate::write(&mut sink, &plant, &short, dt, (0.1, 1.0), "fuzz.csv", "sink")
-                .map_err(|e| e.to_string())
+            shoal::sim::simulate::write(
+                &mut sink,
+                &plant,
+                &short,
+                dt,
+                (0.1, 1.0),
+                "fuzz.csv",
+                "sink",
+            )
+            .map_err(|e| e.to_string())
         });
     }
     tally.report("simulate schedules");

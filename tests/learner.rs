@@ -5,8 +5,8 @@
 //! replay ring wraps and samples what was stored.
 
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
-use shoal::learn::replay::Replay;
 use shoal::config::Td3Config;
+use shoal::learn::replay::Replay;
 use shoal::learn::td3::{Batch, LearnerEngine, Td3};
 
 mod common;
@@ -197,7 +197,8 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             bc_weight: bc,
             ..Td3Config::default()
         };
-        let mut oracle = Td3::with_engine(9, 2, cfg.clone(), &device, LearnerEngine::Burn).seeded(5, 1);
+        let mut oracle =
+            Td3::with_engine(9, 2, cfg.clone(), &device, LearnerEngine::Burn).seeded(5, 1);
         let mut cpu = Td3::new(9, 2, cfg.clone(), &device).seeded(5, 1);
         assert!(cpu.engine() == LearnerEngine::Cpu && oracle.engine() == LearnerEngine::Burn);
         cpu.start_from(&oracle);
@@ -209,7 +210,8 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
                 let v: Vec<f32> = (0..(n * c) as u32)
                     .map(|i| {
                         let k = shoal::sim::rng::Key::new(u, salt, i);
-                        shoal::sim::rng::normal(k, shoal::sim::rng::Stream::Learner, 0).clamp(-1.0, 1.0)
+                        shoal::sim::rng::normal(k, shoal::sim::rng::Stream::Learner, 0)
+                            .clamp(-1.0, 1.0)
                     })
                     .collect();
                 Tensor::<2>::from_data(TensorData::new(v, [n, c]), &device)

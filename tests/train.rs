@@ -8,13 +8,12 @@ use std::process::Command;
 
 use burn::tensor::Device;
 use shoal::config::Config;
-use shoal::gpu::device::DeviceChoice;
 use shoal::eval::evaluate;
+use shoal::gpu::device::DeviceChoice;
 use shoal::train::{RunOptions, new_learners, run};
 
 mod common;
 use common::{TempDir, small_task};
-
 
 fn opts(root: &Path) -> RunOptions {
     RunOptions {
@@ -83,7 +82,10 @@ fn run_directory_holds_config_metrics_events_and_checkpoints_and_resume_continue
         lines[0].starts_with(&format!("step,{},", shoal::runlog::metrics::SPS))
             && lines[0].contains(&shoal::runlog::metrics::qf_loss("leader"))
     );
-    assert_eq!(lines[0], format!("step,{}", shoal::runlog::metrics::names().join(",")));
+    assert_eq!(
+        lines[0],
+        format!("step,{}", shoal::runlog::metrics::names().join(","))
+    );
     assert_eq!(lines.len(), 1 + 3, "rows at steps 40, 80, 120");
     assert!(std::fs::read_dir(d).unwrap().any(|e| {
         e.unwrap()
@@ -358,10 +360,18 @@ fn event_steps(dir: &Path) -> Vec<(PathBuf, Vec<i64>)> {
     let mut out: Vec<(PathBuf, Vec<i64>)> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("events.out.tfevents."))
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("events.out.tfevents.")
+        })
         .map(|p| {
             let bytes = std::fs::read(&p).unwrap();
-            let steps = shoal::runlog::tensorboard::records(&bytes).iter().map(|r| r.0).collect();
+            let steps = shoal::runlog::tensorboard::records(&bytes)
+                .iter()
+                .map(|r| r.0)
+                .collect();
             (p, steps)
         })
         .collect();
@@ -390,14 +400,37 @@ fn resume_after_a_kill_cuts_the_logs_back_to_the_checkpoint() {
     let before = event_steps(&d);
     assert!(before[0].1.contains(&120));
     cfg.train.steps = 180;
-    run(&cfg, &RunOptions { resume: Some(d.clone()), ..opts(&root) }).unwrap();
+    run(
+        &cfg,
+        &RunOptions {
+            resume: Some(d.clone()),
+            ..opts(&root)
+        },
+    )
+    .unwrap();
     let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
-    let steps: Vec<u64> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
-    assert_eq!(steps, vec![40, 80, 120, 160, 180], "each step once, in order:\n{csv}");
+    let steps: Vec<u64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(
+        steps,
+        vec![40, 80, 120, 160, 180],
+        "each step once, in order:\n{csv}"
+    );
     let after = event_steps(&d);
-    assert_eq!(after.len(), 2, "the resumed process writes its own event file");
+    assert_eq!(
+        after.len(),
+        2,
+        "the resumed process writes its own event file"
+    );
     let old = after.iter().find(|(p, _)| *p == before[0].0).unwrap();
-    assert!(old.1.iter().all(|s| *s <= 100), "old file cut at the checkpoint: {:?}", old.1);
+    assert!(
+        old.1.iter().all(|s| *s <= 100),
+        "old file cut at the checkpoint: {:?}",
+        old.1
+    );
     assert!(old.1.len() < before[0].1.len());
 }
 
@@ -416,13 +449,34 @@ fn a_second_writer_of_a_run_is_refused_while_the_first_holds_it() {
     let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
     let held = shoal::runlog::rundir::lock(&d).unwrap();
     cfg.train.steps = 40;
-    let err = run(&cfg, &RunOptions { resume: Some(d.clone()), ..opts(&root) })
-        .unwrap_err()
-        .to_string();
+    let err = run(
+        &cfg,
+        &RunOptions {
+            resume: Some(d.clone()),
+            ..opts(&root)
+        },
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("another trainer process"), "{err}");
-    assert_eq!(std::fs::read_to_string(d.join("metrics.csv")).unwrap(), csv, "nothing touched");
+    assert_eq!(
+        std::fs::read_to_string(d.join("metrics.csv")).unwrap(),
+        csv,
+        "nothing touched"
+    );
     drop(held);
-    assert_eq!(run(&cfg, &RunOptions { resume: Some(d.clone()), ..opts(&root) }).unwrap().steps, 40);
+    assert_eq!(
+        run(
+            &cfg,
+            &RunOptions {
+                resume: Some(d.clone()),
+                ..opts(&root)
+            }
+        )
+        .unwrap()
+        .steps,
+        40
+    );
 }
 
 #[test]
@@ -431,7 +485,15 @@ fn ctrl_c_during_the_final_evaluation_stops_it_with_interrupted() {
     let cfg_path = root.join("c.toml");
     std::fs::write(&cfg_path, "envs = 4\n[train]\nsteps = 2\nlearning_starts = 0\nlog_every = 1\neval_episodes = 100000\nreplay_size = 1000\n[train.td3]\nhidden = [16, 16]\nbatch_size = 16\n").unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args(["train", "--device", "cpu", "--config", cfg_path.to_str().unwrap(), "--out", root.to_str().unwrap()])
+        .args([
+            "train",
+            "--device",
+            "cpu",
+            "--config",
+            cfg_path.to_str().unwrap(),
+            "--out",
+            root.to_str().unwrap(),
+        ])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -449,7 +511,9 @@ fn ctrl_c_during_the_final_evaluation_stops_it_with_interrupted() {
     });
     let mut seen = Vec::new();
     loop {
-        let line = rx.recv_timeout(std::time::Duration::from_secs(120)).expect("the evaluation starts");
+        let line = rx
+            .recv_timeout(std::time::Duration::from_secs(120))
+            .expect("the evaluation starts");
         seen.push(line.clone());
         if line.contains("evaluating the deterministic policy") {
             break;
@@ -457,10 +521,20 @@ fn ctrl_c_during_the_final_evaluation_stops_it_with_interrupted() {
     }
     std::thread::sleep(std::time::Duration::from_millis(300));
     let t0 = std::time::Instant::now();
-    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
     let status = child.wait().unwrap();
     let rest: Vec<String> = rx.try_iter().collect();
     assert!(t0.elapsed().as_secs() < 60, "stopped promptly");
     assert_eq!(status.code(), Some(130), "{seen:?} {rest:?}");
-    assert!(rest.iter().any(|l| l.contains("interrupted: Ctrl-C during the evaluation")), "{rest:?}");
+    assert!(
+        rest.iter()
+            .any(|l| l.contains("interrupted: Ctrl-C during the evaluation")),
+        "{rest:?}"
+    );
 }

@@ -10,9 +10,9 @@
 
 use shoal::config::{Config, ObservationKind};
 use shoal::gpu::device::test_adapter;
+use shoal::gpu::wgsl_env::{WgslEnv, probe_draws};
 use shoal::sim::env::{BatchedEnv, RowState, StepOutput, random_actions};
 use shoal::sim::rng::{Key, Stream, draw_u32, normal, uniform_range, uniform01};
-use shoal::gpu::wgsl_env::{WgslEnv, probe_draws};
 
 /// Tolerances, from what the differences are made of. WGSL `sin`, `cos`, `atan2`, `log`, `exp`
 /// are not correctly rounded (lavapipe's are within a few ULP) and the shader compiler may fuse
@@ -286,7 +286,8 @@ fn batch_past_the_storage_binding_limit_is_refused_with_what_to_change() {
         return;
     };
     let cfg = config(1, ObservationKind::Paper);
-    let stride = shoal::gpu::wgsl_env::Layout::new(&shoal::sim::env::EnvParams::new(&cfg).unwrap()).stride;
+    let stride =
+        shoal::gpu::wgsl_env::Layout::new(&shoal::sim::env::EnvParams::new(&cfg).unwrap()).stride;
     let too_many = (dev.max_binding / (4 * stride as u64)) as usize + 1;
     let err = WgslEnv::new(&cfg, too_many, &dev.device, dev.max_binding)
         .err()
@@ -380,7 +381,9 @@ fn evaluation_on_the_wgsl_environment_matches_the_cpu_reference() {
     cfg.current.enabled = true;
     cfg.delay.enabled = true;
     cfg.nav_error.enabled = true;
-    let s = shoal::eval::scenario::named("obstacles_1").unwrap().remove(0);
+    let s = shoal::eval::scenario::named("obstacles_1")
+        .unwrap()
+        .remove(0);
     for scenario in [None, Some(&s)] {
         let go = |wgsl| {
             let req = Request {
@@ -410,8 +413,8 @@ fn evaluation_on_the_wgsl_environment_matches_the_cpu_reference() {
             (a.success_rate.value - b.success_rate.value).abs() <= 2.0 / 64.0,
             "{what}: {a} vs {b}"
         );
-        let rel =
-            (a.formation_dist_rmse_m.value - b.formation_dist_rmse_m.value).abs() / a.formation_dist_rmse_m.value;
+        let rel = (a.formation_dist_rmse_m.value - b.formation_dist_rmse_m.value).abs()
+            / a.formation_dist_rmse_m.value;
         assert!(rel < 0.05, "{what}: formation RMS {a} vs {b}");
         // The first recorded decision is the same start.
         assert_eq!(cpu_tr[0].veh[0], gpu_tr[0].veh[0], "{what}");
@@ -433,8 +436,16 @@ fn whole_episode_metrics_on_the_wgsl_path_agree_with_the_cpu_reference_within_th
         .and_then(|s| s.parse().ok())
         .unwrap_or(200);
     let cpu_dev = burn::tensor::Device::flex();
-    let on_cpu = shoal::learn::policy::load(&shoal::learn::policy::shipped_dir(shoal::config::Approach::AllSense), &cpu_dev).unwrap();
-    let on_gpu = shoal::learn::policy::load(&shoal::learn::policy::shipped_dir(shoal::config::Approach::AllSense), &dev.device).unwrap();
+    let on_cpu = shoal::learn::policy::load(
+        &shoal::learn::policy::shipped_dir(shoal::config::Approach::AllSense),
+        &cpu_dev,
+    )
+    .unwrap();
+    let on_gpu = shoal::learn::policy::load(
+        &shoal::learn::policy::shipped_dir(shoal::config::Approach::AllSense),
+        &dev.device,
+    )
+    .unwrap();
     let cfg = on_cpu.meta.config.clone();
     let go = |wgsl, ctl: &mut Controller| {
         let req = Request {
@@ -458,10 +469,21 @@ fn whole_episode_metrics_on_the_wgsl_path_agree_with_the_cpu_reference_within_th
         ("collision", a.collision_rate.ci95, b.collision_rate.ci95),
         ("timeout", a.timeout_rate.ci95, b.timeout_rate.ci95),
         ("left arena", a.left_arena_rate.ci95, b.left_arena_rate.ci95),
-        ("formation distance", a.formation_dist_rmse_m.ci95, b.formation_dist_rmse_m.ci95),
-        ("formation angle", a.formation_angle_rmse_deg.ci95, b.formation_angle_rmse_deg.ci95),
+        (
+            "formation distance",
+            a.formation_dist_rmse_m.ci95,
+            b.formation_dist_rmse_m.ci95,
+        ),
+        (
+            "formation angle",
+            a.formation_angle_rmse_deg.ci95,
+            b.formation_angle_rmse_deg.ci95,
+        ),
     ] {
-        assert!(overlap(x, y), "{name}: CPU {x:?} vs WGSL {y:?} over {episodes} episodes");
+        assert!(
+            overlap(x, y),
+            "{name}: CPU {x:?} vs WGSL {y:?} over {episodes} episodes"
+        );
     }
     eprintln!(
         "{episodes} episodes, CPU vs WGSL: success {:.4} vs {:.4}, distance RMS {:.4} vs {:.4} m, angle RMS {:.3} vs {:.3} deg",

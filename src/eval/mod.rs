@@ -25,19 +25,19 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
-use crate::eval::baseline::Baseline;
 use crate::config::Config;
-use crate::sim::env::{BatchedEnv, EnvParams, RowState, event, own_measurement};
-use crate::error::InputError;
-use crate::sim::geometry::{formation_geometry, wrap_pi};
-use crate::learn::policy::Policy;
-use crate::eval::scenario::Scenario;
-use crate::learn::td3::Td3;
 use crate::config::{ROLES, role_of};
+use crate::error::InputError;
+use crate::eval::baseline::Baseline;
+use crate::eval::scenario::Scenario;
 use crate::gpu::launch::host;
-use crate::vec_env::{HostMirror, VecEnv};
-use crate::learn::roles::act_roles;
 use crate::gpu::wgsl_env::WgslEnv;
+use crate::learn::policy::Policy;
+use crate::learn::roles::act_roles;
+use crate::learn::td3::Td3;
+use crate::sim::env::{BatchedEnv, EnvParams, RowState, event, own_measurement};
+use crate::sim::geometry::{formation_geometry, wrap_pi};
+use crate::vec_env::{HostMirror, VecEnv};
 
 /// Seconds after an episode's start from which formation errors count.
 pub const FORM_UP_S: f32 = 60.0;
@@ -153,7 +153,11 @@ pub fn run(
     };
     cfg.seed = req.scenario.and_then(|s| s.seed).unwrap_or(req.seed);
     crate::memory::check(
-        &[crate::sim::env::memory_need(&cfg, n, "--episodes (or a scenario's episodes)")],
+        &[crate::sim::env::memory_need(
+            &cfg,
+            n,
+            "--episodes (or a scenario's episodes)",
+        )],
         crate::memory::available(),
         "eval",
     )?;
@@ -522,19 +526,22 @@ pub fn metrics(recs: &[EpisodeRecord], h: f32) -> EvalMetrics {
             .iter()
             .map(|r| (r.formation.0, r.formation.2))
             .collect::<Vec<_>>(),
-    ).into();
+    )
+    .into();
     m.formation_angle_rmse_deg = rms_ci(
         &recs
             .iter()
             .map(|r| (r.formation.1, r.formation.2))
             .collect::<Vec<_>>(),
-    ).into();
+    )
+    .into();
     let ok: Vec<&EpisodeRecord> = recs.iter().filter(|r| r.success()).collect();
     m.mean_time_to_target_s = mean_ci(
         &ok.iter()
             .map(|r| (r.length as f32 * h) as f64)
             .collect::<Vec<_>>(),
-    ).into();
+    )
+    .into();
     m.mean_path_length_m = mean_ci(&ok.iter().map(|r| r.path_m).collect::<Vec<_>>()).into();
     m.mean_control_effort = mean_ci(
         &recs
@@ -542,14 +549,16 @@ pub fn metrics(recs: &[EpisodeRecord], h: f32) -> EvalMetrics {
             .filter(|r| r.effort.1 > 0)
             .map(|r| r.effort.0 / r.effort.1 as f64)
             .collect::<Vec<_>>(),
-    ).into();
+    )
+    .into();
     m.mean_rudder_rate_deg_s = mean_ci(
         &recs
             .iter()
             .filter(|r| r.rudder_change.1 > 0)
             .map(|r| r.rudder_change.0 / r.rudder_change.1 as f64 / h as f64)
             .collect::<Vec<_>>(),
-    ).into();
+    )
+    .into();
     let mut ret_n = [0u64; 3];
     for r in recs {
         for &(role, x) in &r.returns {
@@ -618,7 +627,12 @@ impl EvalMetrics {
         for (((name, _), e), unit) in ESTIMATE_KEYS.iter().zip(self.estimates()).zip(UNITS) {
             let (x, c) = (e.value, e.ci95);
             let v = if unit == "%" {
-                format!("{:6.2} %   [{:.2}, {:.2}]", 100.0 * x, 100.0 * c[0], 100.0 * c[1])
+                format!(
+                    "{:6.2} %   [{:.2}, {:.2}]",
+                    100.0 * x,
+                    100.0 * c[0],
+                    100.0 * c[1]
+                )
             } else {
                 format!("{x:8.3} {unit} [{:.3}, {:.3}]", c[0], c[1])
             };

@@ -8,8 +8,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Config, FormationConfig};
-use crate::sim::env::BatchedEnv;
 use crate::error::InputError;
+use crate::sim::env::BatchedEnv;
 use crate::sim::geometry::wrap_pi;
 
 /// The embedded registry.
@@ -151,7 +151,10 @@ pub fn parse(text: &str, origin: &str) -> Result<Vec<Scenario>, InputError> {
             )));
         }
         s.check_fields().map_err(|(key, msg)| {
-            InputError::new(format!("{origin}: scenario `{}`: key `{key}`: {msg}", s.name))
+            InputError::new(format!(
+                "{origin}: scenario `{}`: key `{key}`: {msg}",
+                s.name
+            ))
         })?;
     }
     Ok(f.scenario)
@@ -231,8 +234,18 @@ impl Scenario {
         }
         if let Some(c) = &self.current {
             range("current.speed", c.speed as f64, 0.0, 3.0)?;
-            range("current.speed_variation", c.speed_variation as f64, 0.0, 3.0)?;
-            range("current.direction_deg", c.direction_deg as f64, -360.0, 360.0)?;
+            range(
+                "current.speed_variation",
+                c.speed_variation as f64,
+                0.0,
+                3.0,
+            )?;
+            range(
+                "current.direction_deg",
+                c.direction_deg as f64,
+                -360.0,
+                360.0,
+            )?;
             range(
                 "current.direction_variation_deg",
                 c.direction_variation_deg as f64,
@@ -270,7 +283,10 @@ impl Scenario {
     /// disturbances and formation.
     pub fn config(&self, base: &Config, origin: &str) -> Result<Config, InputError> {
         self.check_fields().map_err(|(k, m)| {
-            InputError::new(format!("{origin}: scenario `{}`: key `{k}`: {m}", self.name))
+            InputError::new(format!(
+                "{origin}: scenario `{}`: key `{k}`: {m}",
+                self.name
+            ))
         })?;
         let mut cfg = base.clone();
         if self.five_vehicles {

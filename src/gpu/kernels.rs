@@ -95,7 +95,8 @@ pub fn shared_constants() -> String {
     ] {
         c.push((format!("STREAM_{name}"), s as u32));
     }
-    let mut out = String::from("// Generated from the Rust definitions (gpu::kernels::shared_constants).\n");
+    let mut out =
+        String::from("// Generated from the Rust definitions (gpu::kernels::shared_constants).\n");
     for (name, v) in c {
         out.push_str(&format!("const {name}: u32 = {v}u;\n"));
     }
@@ -125,4 +126,3 @@ impl KernelSource for EnvKernel {
         "wgsl"
     }
 }
-

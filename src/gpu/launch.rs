@@ -54,7 +54,8 @@ pub(crate) fn launch(kernel: Kernel, wg: u32, threads: usize, buffers: &[&CubeTe
             CubeDim::new_1d(wg),
         )),
         CubeCount::Static((threads as u32).div_ceil(wg).max(1), 1, 1),
-        KernelArguments::new().with_buffers(buffers.iter().map(|b| b.handle.clone().binding()).collect()),
+        KernelArguments::new()
+            .with_buffers(buffers.iter().map(|b| b.handle.clone().binding()).collect()),
     );
 }
 

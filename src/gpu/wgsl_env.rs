@@ -16,12 +16,12 @@ use burn::tensor::{Device, Tensor, TensorData};
 use bytemuck::{Pod, Zeroable};
 
 use crate::config::{Config, MAX_VEHICLES, ObservationKind};
-use crate::sim::env::{EnvParams, RowState, StepOutput};
 use crate::error::InputError;
-use crate::sim::reward::NUM_TERMS;
-use crate::sim::vehicle::Coefficients;
 use crate::gpu::kernels::{Kernel, WORKGROUP};
 use crate::gpu::launch::{bytes, empty, host, launch, primitive, tensor};
+use crate::sim::env::{EnvParams, RowState, StepOutput};
+use crate::sim::reward::NUM_TERMS;
+use crate::sim::vehicle::Coefficients;
 
 /// Offsets within one row's state slice, in `f32`s.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -228,7 +228,8 @@ impl GpuParams {
         g.r_det = cfg.env.detection_range;
         g.v_desired = cfg.env.desired_speed;
         g.jitter = cfg.env.start_jitter;
-        g.start_heading = crate::sim::geometry::wrap_pi(cfg.formation.start_heading_deg.to_radians());
+        g.start_heading =
+            crate::sim::geometry::wrap_pi(cfg.formation.start_heading_deg.to_radians());
         g.obst_rmin = cfg.obstacles.radius_min;
         g.obst_rmax = cfg.obstacles.radius_max;
         g.path_lateral = cfg.obstacles.path_lateral;
@@ -317,7 +318,6 @@ pub struct WgslEnv {
     step: u32,
     template: RowState,
 }
-
 
 impl WgslEnv {
     /// `n` formations under `cfg` on `device` (a wgpu device), reset with step key 0.
@@ -557,5 +557,3 @@ pub fn probe_draws(device: &Device, keys: &[[u32; 6]]) -> Vec<[u32; 4]> {
     let words: &[u32] = bytemuck::cast_slice(data.as_bytes());
     words.chunks(4).map(|w| [w[0], w[1], w[2], w[3]]).collect()
 }
-
-

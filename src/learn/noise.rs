@@ -7,13 +7,12 @@
 //! (`shaders/ou_noise.wgsl`, twin function `ou_step`). Draws: stream `Exploration`, keyed by
 //! `(seed, row, step)`, index = action component.
 
-
 use burn::backend::wgpu::CubeTensor;
 use burn::tensor::{Device, Tensor, TensorData};
 
-use crate::sim::rng::{Key, Stream, normal};
 use crate::gpu::kernels::Kernel;
 use crate::gpu::launch::{bytes, empty, host, launch, primitive, tensor};
+use crate::sim::rng::{Key, Stream, normal};
 
 /// One OU update. Twin: `ou_step`.
 #[inline]

@@ -12,10 +12,10 @@ use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
-use crate::sim::env::obs_dim;
+use crate::config::{ROLES, role_of};
 use crate::error::InputError;
 use crate::learn::td3::Mlp;
-use crate::config::{ROLES, role_of};
+use crate::sim::env::obs_dim;
 
 /// What `metadata.toml` records about a shipped policy.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -94,7 +94,10 @@ pub fn load_as(dir: &Path, device: &Device, flag: &str) -> Result<Policy, InputE
     {
         // A run directory (its latest checkpoint) or one checkpoint `RUN/checkpoints/step_<k>`.
         let (run, ck) = if dir.join("checkpoints").join("latest").exists() {
-            (dir.to_path_buf(), crate::runlog::rundir::latest_checkpoint(dir)?)
+            (
+                dir.to_path_buf(),
+                crate::runlog::rundir::latest_checkpoint(dir)?,
+            )
         } else {
             let run = dir
                 .parent()
@@ -198,7 +201,9 @@ pub fn read_meta(dir: &Path) -> Result<PolicyMeta, InputError> {
 /// steps since the previous one at its `charts/SPS`).
 fn wall_until(run: &Path, step: u64, cfg: &Config) -> Option<f64> {
     let (header, rows) = crate::runlog::metrics::read(&run.join("metrics.csv")).ok()?;
-    let sps_col = header.iter().position(|h| h == crate::runlog::metrics::SPS)?;
+    let sps_col = header
+        .iter()
+        .position(|h| h == crate::runlog::metrics::SPS)?;
     let (mut wall, mut prev) = (0.0, 0.0);
     for r in rows.iter().take_while(|r| r[0] <= step as f64) {
         // A resumed run restarts its rows' step counter from the checkpoint: never count back.

@@ -49,4 +49,3 @@ pub fn act_roles(
         1,
     )
 }
-

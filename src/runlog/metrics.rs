@@ -99,4 +99,3 @@ pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), InputError> {
     }
     Ok((header, rows))
 }
-

@@ -26,7 +26,12 @@ pub fn lock(run: &Path) -> Result<RunLock, InputError> {
         .truncate(false)
         .write(true)
         .open(&path)
-        .map_err(|e| InputError::new(format!("{}: cannot open the lock file: {e}", path.display())))?;
+        .map_err(|e| {
+            InputError::new(format!(
+                "{}: cannot open the lock file: {e}",
+                path.display()
+            ))
+        })?;
     match file.try_lock() {
         Ok(()) => Ok(RunLock { _file: file }),
         Err(std::fs::TryLockError::WouldBlock) => Err(InputError::new(format!(
@@ -52,7 +57,10 @@ pub fn is_checkpoint_name(name: &str) -> bool {
 pub fn latest_checkpoint(run: &Path) -> Result<PathBuf, InputError> {
     let latest = run.join("checkpoints").join("latest");
     let text = std::fs::read_to_string(&latest).map_err(|e| {
-        InputError::new(format!("{}: no checkpoint to resume from ({e})", latest.display()))
+        InputError::new(format!(
+            "{}: no checkpoint to resume from ({e})",
+            latest.display()
+        ))
     })?;
     let name = text.trim();
     if !is_checkpoint_name(name) {
@@ -134,8 +142,8 @@ pub fn truncate_logs(run: &Path, step: u64) -> Result<Dropped, InputError> {
             replace(&csv, kept.as_bytes())?;
         }
     }
-    let entries = std::fs::read_dir(run)
-        .map_err(|e| InputError::new(format!("{}: {e}", run.display())))?;
+    let entries =
+        std::fs::read_dir(run).map_err(|e| InputError::new(format!("{}: {e}", run.display())))?;
     for entry in entries.flatten() {
         let path = entry.path();
         let is_events = path
@@ -145,8 +153,8 @@ pub fn truncate_logs(run: &Path, step: u64) -> Result<Dropped, InputError> {
         if !is_events {
             continue;
         }
-        let bytes =
-            std::fs::read(&path).map_err(|e| InputError::new(format!("{}: {e}", path.display())))?;
+        let bytes = std::fs::read(&path)
+            .map_err(|e| InputError::new(format!("{}: {e}", path.display())))?;
         let records = crate::runlog::tensorboard::records(&bytes);
         let mut kept = Vec::with_capacity(bytes.len());
         let mut n_kept = 0;
@@ -194,26 +202,34 @@ mod tests {
     fn latest_may_only_name_a_step_directory_of_this_run() {
         let d = dir("latest");
         std::fs::create_dir_all(d.join("checkpoints/step_100")).unwrap();
-        for bad in ["../../other_run/checkpoints/step_100", "/tmp", "step_", "step_1x", "step_200"] {
+        for bad in [
+            "../../other_run/checkpoints/step_100",
+            "/tmp",
+            "step_",
+            "step_1x",
+            "step_200",
+        ] {
             std::fs::write(d.join("checkpoints/latest"), bad).unwrap();
             let e = latest_checkpoint(&d).unwrap_err().to_string();
             assert!(e.contains("checkpoints/latest"), "{bad}: {e}");
         }
         std::fs::write(d.join("checkpoints/latest"), "step_100\n").unwrap();
-        assert_eq!(latest_checkpoint(&d).unwrap(), d.join("checkpoints/step_100"));
+        assert_eq!(
+            latest_checkpoint(&d).unwrap(),
+            d.join("checkpoints/step_100")
+        );
         std::fs::remove_dir_all(&d).unwrap();
     }
 
     #[test]
     fn truncation_keeps_the_rows_up_to_the_checkpoint_and_drops_a_torn_line() {
         let d = dir("trunc");
-        std::fs::write(
-            d.join("metrics.csv"),
-            "step,a\n10,1\n20,2\n30,3\n40,4\n5",
-        )
-        .unwrap();
+        std::fs::write(d.join("metrics.csv"), "step,a\n10,1\n20,2\n30,3\n40,4\n5").unwrap();
         let dropped = truncate_logs(&d, 20).unwrap();
-        assert_eq!(std::fs::read_to_string(d.join("metrics.csv")).unwrap(), "step,a\n10,1\n20,2\n");
+        assert_eq!(
+            std::fs::read_to_string(d.join("metrics.csv")).unwrap(),
+            "step,a\n10,1\n20,2\n"
+        );
         assert_eq!(dropped.metric_rows, 3);
         assert_eq!(dropped.metric_steps, Some((5, 40)));
         // Nothing to drop: the file is left as it is.

@@ -145,7 +145,11 @@ impl EventWriter {
         );
         let mut k = 0;
         let file = loop {
-            let name = if k == 0 { base.clone() } else { format!("{base}.{k}") };
+            let name = if k == 0 {
+                base.clone()
+            } else {
+                format!("{base}.{k}")
+            };
             match std::fs::OpenOptions::new()
                 .write(true)
                 .create_new(true)

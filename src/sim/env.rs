@@ -198,7 +198,12 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     if v == 0 {
         4 + k
             + if ext {
-                2 * k + if cfg.approach == Approach::LeaderSenses { 3 } else { 0 }
+                2 * k
+                    + if cfg.approach == Approach::LeaderSenses {
+                        3
+                    } else {
+                        0
+                    }
             } else {
                 0
             }

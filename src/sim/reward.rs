@@ -5,7 +5,6 @@
 //! too (`StepOutput::terms`), so `reward/<term>` can be logged per agent. Twin functions in WGSL
 //! carry the same names.
 
-
 pub use crate::config::{NUM_TERMS, RewardConfig, TERMS};
 
 /// Index of each term in [`TERMS`].
@@ -23,8 +22,6 @@ pub mod term {
     pub const SPEED: usize = 9;
     pub const RUDDER_CHANGE: usize = 10;
 }
-
-
 
 /// The rudder-change term: `−|δ − δ_prev| / (2 δ_max)`, in [−1, 0]. Twin: `rudder_change`.
 #[inline]

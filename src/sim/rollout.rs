@@ -5,8 +5,8 @@
 use std::time::Instant;
 
 use crate::config::Config;
-use crate::sim::env::{BatchedEnv, event, random_actions};
 use crate::error::InputError;
+use crate::sim::env::{BatchedEnv, event, random_actions};
 
 /// What a rollout measured.
 #[derive(Clone, Debug, Default, PartialEq)]

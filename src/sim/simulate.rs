@@ -269,7 +269,12 @@ mod tests {
 
     #[test]
     fn parses_with_and_without_header() {
-        let a = parse_schedule("t_end,x_prop,rudder_deg\n10,3.64,0\n20,8,-5\n", "a.csv", 0.1).unwrap();
+        let a = parse_schedule(
+            "t_end,x_prop,rudder_deg\n10,3.64,0\n20,8,-5\n",
+            "a.csv",
+            0.1,
+        )
+        .unwrap();
         let b = parse_schedule("10,3.64,0\n20,8,-5\n", "b.csv", 0.1).unwrap();
         assert_eq!(a, b);
         assert_eq!(a[1].rudder, (-5f32).to_radians());
@@ -285,7 +290,9 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("f.csv:2:") && e.contains("rudder_deg"), "{e}");
-        let e = parse_schedule("10,5\n", "f.csv", 0.1).unwrap_err().to_string();
+        let e = parse_schedule("10,5\n", "f.csv", 0.1)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("3 columns"), "{e}");
         let e = parse_schedule("10,5,0\n5,5,0\n", "f.csv", 0.1)
             .unwrap_err()

@@ -49,7 +49,6 @@ pub fn training_needs(cfg: &Config) -> Vec<Need> {
     ]
 }
 
-
 #[cfg(test)]
 mod tests {
     //! The replay and the networks must each be able to dominate the estimate.
@@ -60,12 +59,16 @@ mod tests {
     fn a_huge_replay_names_replay_size_and_wide_networks_name_hidden() {
         let mut cfg = Config::default();
         cfg.train.replay_size = 100_000_000;
-        let e = check(&training_needs(&cfg), Some(24e9), "c.toml").unwrap_err().to_string();
+        let e = check(&training_needs(&cfg), Some(24e9), "c.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("key `train.replay_size`"), "{e}");
         assert!(check(&training_needs(&Config::default()), Some(4e9), "c.toml").is_ok());
         cfg.train.replay_size = 1000;
         cfg.train.td3.hidden = [4096, 4096];
-        let e = check(&training_needs(&cfg), Some(1e9), "c.toml").unwrap_err().to_string();
+        let e = check(&training_needs(&cfg), Some(1e9), "c.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("key `train.td3.hidden`"), "{e}");
     }
 }

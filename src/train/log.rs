@@ -36,7 +36,11 @@ impl Interval {
     /// Adds a step: the policy's own episodes that ended (not the demonstrations', rows below
     /// `guide_envs`) and the reward terms.
     pub fn add_step(&mut self, cfg: &Config, tr: &Transition) {
-        for end in tr.ends.iter().filter(|e| e.row >= cfg.train.guide_envs as usize) {
+        for end in tr
+            .ends
+            .iter()
+            .filter(|e| e.row >= cfg.train.guide_envs as usize)
+        {
             self.episodes += 1;
             let ev = end.events;
             let collided = ev & (event::OBSTACLE_COLLISION | event::AUV_COLLISION) != 0;
@@ -127,7 +131,8 @@ impl Logger {
     /// Opens the run's logs for appending (a new `metrics.csv` gets its header; the TensorBoard
     /// file is always a new one).
     pub fn open(run_dir: &Path, quiet: bool) -> Result<Logger, InputError> {
-        let io = |e: std::io::Error, what: &Path| InputError::new(format!("{}: {e}", what.display()));
+        let io =
+            |e: std::io::Error, what: &Path| InputError::new(format!("{}: {e}", what.display()));
         let csv_path = run_dir.join("metrics.csv");
         let names = crate::runlog::metrics::names();
         let new_csv = !csv_path.exists();
@@ -187,12 +192,19 @@ impl Logger {
     pub fn write(&mut self, cfg: &Config, step: u64, started: Instant) -> Result<(), InputError> {
         let t = &cfg.train;
         let n = cfg.envs as usize;
-        let io = |e: std::io::Error, what: &Path| InputError::new(format!("{}: {e}", what.display()));
+        let io =
+            |e: std::io::Error, what: &Path| InputError::new(format!("{}: {e}", what.display()));
         let secs = self.interval_start.elapsed().as_secs_f64().max(1e-9);
         let values = self.interval.values(cfg, secs, n);
         let line: Vec<String> = values
             .iter()
-            .map(|v| if v.is_nan() { String::new() } else { format!("{v}") })
+            .map(|v| {
+                if v.is_nan() {
+                    String::new()
+                } else {
+                    format!("{v}")
+                }
+            })
             .collect();
         writeln!(self.csv, "{step},{}", line.join(",")).map_err(|e| io(e, &self.csv_path))?;
         for (name, v) in self.names.iter().zip(&values) {

@@ -170,7 +170,10 @@ impl<'a> Session<'a> {
         needs.push(crate::sim::env::memory_need(cfg, n, "envs"));
         crate::memory::check(&needs, crate::memory::available(), "config")?;
         let mut env = match &opened {
-            Opened::Wgpu(d) => VecEnv::Wgsl(Box::new(WgslEnv::new(cfg, n, &d.device, d.max_binding)?), None),
+            Opened::Wgpu(d) => VecEnv::Wgsl(
+                Box::new(WgslEnv::new(cfg, n, &d.device, d.max_binding)?),
+                None,
+            ),
             Opened::Cpu => VecEnv::Cpu(BatchedEnv::new(cfg, n, 0)?),
         };
         let p = env.params().clone();
@@ -184,7 +187,12 @@ impl<'a> Session<'a> {
             let g = t.guide_envs as usize;
             Guide {
                 baseline: Baseline::new(n, nveh),
-                flags: tensor2((0..n).map(|i| (i < g) as u8 as f32).collect(), n, 1, &device),
+                flags: tensor2(
+                    (0..n).map(|i| (i < g) as u8 as f32).collect(),
+                    n,
+                    1,
+                    &device,
+                ),
             }
         });
         let obs_dims = [
@@ -201,7 +209,15 @@ impl<'a> Session<'a> {
         let sigma = explore::sigmas(n, t.ou_sigma, t.ou_sigma_max);
         let (alpha, mu) = (t.ou_alpha, t.ou_mu);
         let noise = match &opened {
-            Opened::Wgpu(_) => Noise::Device(OuDevice::new(&device, cfg.seed, n, nveh * 2, alpha, mu, &sigma)),
+            Opened::Wgpu(_) => Noise::Device(OuDevice::new(
+                &device,
+                cfg.seed,
+                n,
+                nveh * 2,
+                alpha,
+                mu,
+                &sigma,
+            )),
             Opened::Cpu => Noise::Host(OuNoise::new(cfg.seed, n, nveh * 2, alpha, mu, sigma)),
         };
         if opts.resume.is_some()
@@ -379,7 +395,12 @@ impl<'a> Session<'a> {
             for (r, st) in stats.into_iter().enumerate() {
                 let Some(st) = st else { continue };
                 if !st.critic_loss.is_finite() || st.actor_loss.is_some_and(|a| !a.is_finite()) {
-                    return Err(diagnose::non_finite_loss(r, &self.replays[r], step, &self.run_dir));
+                    return Err(diagnose::non_finite_loss(
+                        r,
+                        &self.replays[r],
+                        step,
+                        &self.run_dir,
+                    ));
                 }
                 self.log.interval().add_update(r, &st);
             }
@@ -389,7 +410,12 @@ impl<'a> Session<'a> {
 
     /// The deterministic evaluation on the CPU reference (Ctrl-C stops it: `interrupted`,
     /// non-zero), `eval.json` and `summary.json`.
-    fn finish(self, steps: u64, started: Instant, interrupted: bool) -> Result<TrainSummary, InputError> {
+    fn finish(
+        self,
+        steps: u64,
+        started: Instant,
+        interrupted: bool,
+    ) -> Result<TrainSummary, InputError> {
         let (cfg, t) = (self.cfg, &self.cfg.train);
         if !self.opts.quiet && t.eval_episodes > 0 {
             eprintln!(
@@ -405,8 +431,11 @@ impl<'a> Session<'a> {
             cfg.seed.wrapping_add(1_000_003),
         )?;
         let eval_path = self.run_dir.join("eval.json");
-        std::fs::write(&eval_path, serde_json::to_string_pretty(&eval).expect("json"))
-            .map_err(|e| InputError::new(format!("{}: {e}", eval_path.display())))?;
+        std::fs::write(
+            &eval_path,
+            serde_json::to_string_pretty(&eval).expect("json"),
+        )
+        .map_err(|e| InputError::new(format!("{}: {e}", eval_path.display())))?;
         // Wall time and device for `trainer export` (a resumed run adds to the earlier total).
         let earlier = RunSummary::read(&self.run_dir)
             .filter(|_| self.opts.resume.is_some())

@@ -97,4 +97,3 @@ pub fn small_task() -> shoal::config::Config {
     cfg.train.td3.gamma = 0.9;
     cfg
 }
-

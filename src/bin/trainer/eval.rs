@@ -8,12 +8,12 @@ use std::path::PathBuf;
 use burn::tensor::Device;
 
 use shoal::config::{Approach, Config};
-use shoal::gpu::device::{DeviceChoice, Opened, open};
 use shoal::error::InputError;
-use shoal::eval::{Controller, EvalMetrics, Request, Trace, metrics, run};
-use shoal::report::figures::write_scenario;
-use shoal::learn::policy::{Policy, load, read_meta, shipped_dir};
 use shoal::eval::scenario::{self, Scenario};
+use shoal::eval::{Controller, EvalMetrics, Request, Trace, metrics, run};
+use shoal::gpu::device::{DeviceChoice, Opened, open};
+use shoal::learn::policy::{Policy, load, read_meta, shipped_dir};
+use shoal::report::figures::write_scenario;
 
 /// Flags of `trainer eval` (parsed by clap in `main.rs`).
 #[derive(Clone, Debug, clap::Args)]

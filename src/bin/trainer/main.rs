@@ -10,8 +10,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 mod eval;
 
 use shoal::config::{Approach, Config, ObservationKind, Overrides};
-use shoal::gpu::device::DeviceChoice;
 use shoal::error::{INPUT_ERROR_EXIT, InputError};
+use shoal::gpu::device::DeviceChoice;
 use shoal::sim::simulate;
 use shoal::sim::vehicle::Preset;
 
@@ -160,7 +160,6 @@ enum Command {
         learner: bool,
     },
 }
-
 
 #[derive(Clone, Copy, ValueEnum)]
 enum PresetArg {
@@ -325,7 +324,11 @@ fn run(cli: Cli) -> Result<(), InputError> {
             let dir = out.unwrap_or_else(|| run.clone());
             std::fs::create_dir_all(&dir)
                 .map_err(|e| InputError::new(format!("{}: {e}", dir.display())))?;
-            let fig = shoal::report::figures::training(&h, &rows, &format!("Training: {}", run.display()));
+            let fig = shoal::report::figures::training(
+                &h,
+                &rows,
+                &format!("Training: {}", run.display()),
+            );
             let files = shoal::report::plot::save(&fig, &dir.join("training"))
                 .map_err(|e| InputError::new(format!("{}: cannot write: {e}", dir.display())))?;
             for f in files {
@@ -451,7 +454,13 @@ fn bench(
             for engine in [LearnerEngine::Cpu, LearnerEngine::Burn] {
                 for agents in [1, 3] {
                     learners.push(shoal::bench::learner(
-                        &cfg, &flex, "CPU (flex)", batch, agents, engine, secs,
+                        &cfg,
+                        &flex,
+                        "CPU (flex)",
+                        batch,
+                        agents,
+                        engine,
+                        secs,
                     ));
                 }
             }

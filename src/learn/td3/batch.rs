@@ -30,4 +30,3 @@ pub struct UpdateStats {
     /// Mean Q1 on the batch.
     pub q_mean: f32,
 }
-

@@ -15,9 +15,9 @@
 //! `l3.bias` — so they move to and from the burn modules (for acting, evaluation and checkpoints)
 //! by position.
 
-use crate::sim::rng::{Key, Stream, normal};
 use crate::config::Td3Config;
 use crate::learn::td3::batch::UpdateStats;
+use crate::sim::rng::{Key, Stream, normal};
 
 /// One fully connected ReLU network's parameters (see the module docs for the layout).
 #[derive(Clone, Debug, PartialEq)]
@@ -470,7 +470,6 @@ fn concat(out: &mut Vec<f32>, obs: &[f32], act: &[f32], rows: usize) {
     }
 }
 
-
 impl Learner {
     /// A learner from initial networks (the targets start as copies).
     pub fn new(actor: Net, q1: Net, q2: Net) -> Learner {
@@ -542,7 +541,13 @@ impl Learner {
 
     /// One TD3 update (the same schedule as [`crate::learn::td3::Td3::update`]; `updates` is the count
     /// before this one, `key` the update's generator key).
-    pub fn update(&mut self, b: &HostBatch, cfg: &Td3Config, updates: u64, key: Key) -> UpdateStats {
+    pub fn update(
+        &mut self,
+        b: &HostBatch,
+        cfg: &Td3Config,
+        updates: u64,
+        key: Key,
+    ) -> UpdateStats {
         let rows = b.reward.len();
         let obs_dim = b.obs.len() / rows;
         // ── TD target ──

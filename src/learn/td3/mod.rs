@@ -27,7 +27,6 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::sim::rng::{Key, Stream, normal};
 
-
 /// Input → hidden → hidden → output, ReLU between.
 #[derive(Module, Debug)]
 pub struct Mlp {
@@ -172,7 +171,13 @@ impl Td3 {
     /// autodiff on any other. Both engines start from the same draws of the device generator, so
     /// a seed gives the same initial networks either way.
     pub fn new(obs_dim: usize, act_dim: usize, cfg: Td3Config, device: &Device) -> Self {
-        Self::with_engine(obs_dim, act_dim, cfg, device, LearnerEngine::for_device(device))
+        Self::with_engine(
+            obs_dim,
+            act_dim,
+            cfg,
+            device,
+            LearnerEngine::for_device(device),
+        )
     }
 
     /// A learner with the engine named: `Burn` runs on any device, the CPU included (the oracle of
@@ -611,7 +616,6 @@ fn load_adam(
         t: t.unwrap_or(0),
     })
 }
-
 
 impl BurnParts {
     fn update(
