@@ -1056,97 +1056,99 @@ pub(crate) fn check_shape(
     origin: &str,
     lists: &[&str],
 ) -> Result<(), InputError> {
-    check_table(value, schema, "", "", origin, lists)
+    Shape { origin, lists }.value(
+        &toml::Value::Table(value.clone()),
+        &toml::Value::Table(schema.clone()),
+        "",
+        "",
+    )
 }
 
-fn check_table(
-    value: &toml::Table,
-    schema: &toml::Table,
-    path: &str,
-    pattern: &str,
-    origin: &str,
-    lists: &[&str],
-) -> Result<(), InputError> {
-    for (k, v) in value {
-        let join = |p: &str| {
-            if p.is_empty() {
-                k.clone()
-            } else {
-                format!("{p}.{k}")
+/// The file being checked (for messages) and its variable-length lists.
+struct Shape<'a> {
+    origin: &'a str,
+    lists: &'a [&'a str],
+}
+
+impl Shape<'_> {
+    fn value(
+        &self,
+        v: &toml::Value,
+        s: &toml::Value,
+        path: &str,
+        pattern: &str,
+    ) -> Result<(), InputError> {
+        let origin = self.origin;
+        match (v, s) {
+            (toml::Value::Table(t), toml::Value::Table(st)) => {
+                for (k, v) in t {
+                    let join = |p: &str| {
+                        if p.is_empty() {
+                            k.clone()
+                        } else {
+                            format!("{p}.{k}")
+                        }
+                    };
+                    let Some(s) = st.get(k) else {
+                        let mut known: Vec<&str> = st.keys().map(String::as_str).collect();
+                        known.sort_unstable();
+                        return Err(InputError::new(format!(
+                            "{origin}: unknown key `{}` (expected one of: {})",
+                            join(path),
+                            known.join(", ")
+                        )));
+                    };
+                    self.value(v, s, &join(path), &join(pattern))?;
+                }
+                Ok(())
             }
-        };
-        let Some(s) = schema.get(k) else {
-            let mut known: Vec<&str> = schema.keys().map(String::as_str).collect();
-            known.sort_unstable();
-            return Err(InputError::new(format!(
-                "{origin}: unknown key `{}` (expected one of: {})",
-                join(path),
-                known.join(", ")
-            )));
-        };
-        check_value(v, s, &join(path), &join(pattern), origin, lists)?;
-    }
-    Ok(())
-}
-
-fn check_value(
-    v: &toml::Value,
-    s: &toml::Value,
-    path: &str,
-    pattern: &str,
-    origin: &str,
-    lists: &[&str],
-) -> Result<(), InputError> {
-    match (v, s) {
-        (toml::Value::Table(t), toml::Value::Table(st)) => {
-            check_table(t, st, path, pattern, origin, lists)
-        }
-        (other, toml::Value::Table(_)) => Err(InputError::new(format!(
-            "{origin}: key `{path}`: expected a table, got {} `{other}`",
-            other.type_str()
-        ))),
-        (toml::Value::Array(items), toml::Value::Array(sitems)) => {
-            if lists.contains(&pattern) {
-                if let Some(item_schema) = sitems.first() {
-                    for (i, item) in items.iter().enumerate() {
-                        check_value(
-                            item,
-                            item_schema,
-                            &format!("{path}[{i}]"),
-                            &format!("{pattern}[]"),
-                            origin,
-                            lists,
-                        )?;
+            (other, toml::Value::Table(_)) => Err(InputError::new(format!(
+                "{origin}: key `{path}`: expected a table, got {} `{other}`",
+                other.type_str()
+            ))),
+            (toml::Value::Array(items), toml::Value::Array(sitems)) => {
+                if self.lists.contains(&pattern) {
+                    if let Some(item_schema) = sitems.first() {
+                        for (i, item) in items.iter().enumerate() {
+                            self.value(
+                                item,
+                                item_schema,
+                                &format!("{path}[{i}]"),
+                                &format!("{pattern}[]"),
+                            )?;
+                        }
                     }
+                    Ok(())
+                } else if items.len() != sitems.len() {
+                    Err(InputError::new(format!(
+                        "{origin}: key `{path}`: invalid length {}, expected an array of {} values",
+                        items.len(),
+                        sitems.len()
+                    )))
+                } else {
+                    for (i, (item, is)) in items.iter().zip(sitems).enumerate() {
+                        self.value(item, is, &format!("{path}[{i}]"), pattern)?;
+                    }
+                    Ok(())
                 }
-                Ok(())
-            } else if items.len() != sitems.len() {
-                Err(InputError::new(format!(
-                    "{origin}: key `{path}`: invalid length {}, expected an array of {} values",
-                    items.len(),
-                    sitems.len()
-                )))
-            } else {
-                for (i, (item, is)) in items.iter().zip(sitems).enumerate() {
-                    check_value(item, is, &format!("{path}[{i}]"), pattern, origin, lists)?;
-                }
-                Ok(())
             }
+            (toml::Value::Table(_) | toml::Value::Array(_), scalar) => {
+                Err(InputError::new(format!(
+                    "{origin}: key `{path}`: expected {} {}, got {} {} `{v}`",
+                    article(scalar.type_str()),
+                    scalar.type_str(),
+                    article(v.type_str()),
+                    v.type_str(),
+                )))
+            }
+            (scalar, toml::Value::Array(_)) => Err(InputError::new(format!(
+                "{origin}: key `{path}`: expected an array, got {} `{scalar}`",
+                scalar.type_str()
+            ))),
+            // Scalars of another scalar type: serde checks those, with the line number (an integer
+            // where a float goes is fine).
+            _ => Ok(()),
         }
-        (toml::Value::Table(_) | toml::Value::Array(_), scalar) => Err(InputError::new(format!(
-            "{origin}: key `{path}`: expected {} {}, got {} {} `{v}`",
-            article(scalar.type_str()),
-            scalar.type_str(),
-            article(v.type_str()),
-            v.type_str(),
-        ))),
-        (scalar, toml::Value::Array(_)) => Err(InputError::new(format!(
-            "{origin}: key `{path}`: expected an array, got {} `{scalar}`",
-            scalar.type_str()
-        ))),
-        // Scalars of another scalar type: serde checks those, with the line number (an integer
-        // where a float goes is fine).
-        _ => Ok(()),
     }
 }
 

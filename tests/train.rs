@@ -13,7 +13,7 @@ use shoal::gpu::device::DeviceChoice;
 use shoal::train::{RunOptions, new_learners, run};
 
 mod common;
-use common::{TempDir, small_task};
+use common::{Short, TempDir, small_task, spawn_train};
 
 fn opts(root: &Path) -> RunOptions {
     RunOptions {
@@ -58,14 +58,11 @@ fn short_training_improves_the_leaders_and_followers_returns() {
 
 #[test]
 fn run_directory_holds_config_metrics_events_and_checkpoints_and_resume_continues() {
-    let mut cfg = small_task();
-    cfg.envs = 8;
-    cfg.train.guide_envs = 2;
-    cfg.train.steps = 120;
-    cfg.train.learning_starts = 400;
-    cfg.train.log_every = 40;
-    cfg.train.checkpoint_every = 100;
-    cfg.train.eval_episodes = 8;
+    let mut cfg = Short {
+        eval_episodes: 8,
+        ..Short::default()
+    }
+    .config();
     let root = TempDir::new("train-dir");
     let s = run(&cfg, &opts(&root)).unwrap();
     let d = &s.run_dir;
@@ -145,22 +142,10 @@ fn resume_without_a_checkpoint_is_an_input_error() {
 #[test]
 fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
     let root = TempDir::new("train-sigint");
-    let cfg_path = root.join("c.toml");
-    std::fs::write(&cfg_path, "envs = 8\n[train]\nsteps = 100000000\nlearning_starts = 0\nlog_every = 10\neval_episodes = 4\nreplay_size = 100000\n[train.td3]\nhidden = [32, 32]\nbatch_size = 32\n").unwrap();
-    let child = Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args([
-            "train",
-            "--device",
-            "cpu",
-            "--config",
-            cfg_path.to_str().unwrap(),
-            "--out",
-            root.to_str().unwrap(),
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_train(
+        &root,
+        "envs = 8\n[train]\nsteps = 100000000\nlearning_starts = 0\nlog_every = 10\neval_episodes = 4\nreplay_size = 100000\n[train.td3]\nhidden = [32, 32]\nbatch_size = 32\n",
+    );
     // Wait until it is training (a metrics row exists), then interrupt.
     let t0 = std::time::Instant::now();
     loop {
@@ -215,17 +200,10 @@ fn training_on_the_software_adapter_keeps_env_replay_and_learners_on_the_device(
     let Some(_) = shoal::gpu::device::test_adapter("training_on_the_software_adapter") else {
         return;
     };
-    let mut cfg = small_task();
-    cfg.envs = 8;
     // Demonstrations come from the CPU baseline: the device path has none.
-    cfg.train.guide_envs = 0;
+    let mut cfg = Short::tiny().config();
     cfg.train.td3.bc_weight = 0.0;
-    cfg.train.steps = 30;
-    cfg.train.learning_starts = 80;
     cfg.train.updates_per_step = 1;
-    cfg.train.log_every = 10;
-    cfg.train.checkpoint_every = 30;
-    cfg.train.eval_episodes = 4;
     cfg.train.replay_size = 10_000;
     cfg.train.td3.hidden = [16, 16];
     cfg.train.td3.batch_size = 16;
@@ -261,13 +239,14 @@ fn training_on_the_software_adapter_keeps_env_replay_and_learners_on_the_device(
 fn same_seed_trains_the_same_policies_although_agents_update_in_parallel() {
     // The three agents' updates run on separate threads (CPU path); their randomness is keyed by
     // (seed, agent, update), so thread scheduling cannot change the result.
-    let mut cfg = small_task();
-    cfg.envs = 8;
-    cfg.train.guide_envs = 2;
-    cfg.train.steps = 150;
-    cfg.train.learning_starts = 400;
-    cfg.train.log_every = 50;
-    cfg.train.eval_episodes = 16;
+    let mut cfg = Short {
+        steps: 150,
+        log_every: 50,
+        checkpoint_every: 600,
+        eval_episodes: 16,
+        ..Short::default()
+    }
+    .config();
     let root = TempDir::new("train-repro");
     let a = run(&cfg, &opts(&root)).unwrap();
     let b = run(&cfg, &opts(&root)).unwrap();
@@ -306,14 +285,7 @@ fn same_seed_trains_the_same_policies_although_agents_update_in_parallel() {
 
 #[test]
 fn a_diverged_checkpoint_is_refused_by_resume_and_eval_naming_the_file_and_is_kept() {
-    let mut cfg = small_task();
-    cfg.envs = 8;
-    cfg.train.guide_envs = 0;
-    cfg.train.steps = 30;
-    cfg.train.learning_starts = 80;
-    cfg.train.log_every = 10;
-    cfg.train.checkpoint_every = 30;
-    cfg.train.eval_episodes = 4;
+    let mut cfg = Short::tiny().config();
     let root = TempDir::new("train-diverged");
     let first = run(&cfg, &opts(&root)).unwrap();
     // Overwrite the leader actor's last parameter bytes (its output bias) with NaN bit patterns.
@@ -381,14 +353,7 @@ fn event_steps(dir: &Path) -> Vec<(PathBuf, Vec<i64>)> {
 
 #[test]
 fn resume_after_a_kill_cuts_the_logs_back_to_the_checkpoint() {
-    let mut cfg = small_task();
-    cfg.envs = 8;
-    cfg.train.guide_envs = 2;
-    cfg.train.steps = 120;
-    cfg.train.learning_starts = 400;
-    cfg.train.log_every = 40;
-    cfg.train.checkpoint_every = 100;
-    cfg.train.eval_episodes = 4;
+    let mut cfg = Short::default().config();
     let root = TempDir::new("train-cut");
     let d = run(&cfg, &opts(&root)).unwrap().run_dir;
     // As if killed after the row of step 120 but before its checkpoint: latest is step_100, and a
@@ -436,14 +401,15 @@ fn resume_after_a_kill_cuts_the_logs_back_to_the_checkpoint() {
 
 #[test]
 fn a_second_writer_of_a_run_is_refused_while_the_first_holds_it() {
-    let mut cfg = small_task();
-    cfg.envs = 8;
-    cfg.train.guide_envs = 0;
-    cfg.train.steps = 20;
-    cfg.train.learning_starts = 400;
-    cfg.train.log_every = 10;
-    cfg.train.checkpoint_every = 20;
-    cfg.train.eval_episodes = 2;
+    let mut cfg = Short {
+        guide_envs: 0,
+        steps: 20,
+        log_every: 10,
+        checkpoint_every: 20,
+        eval_episodes: 2,
+        ..Short::default()
+    }
+    .config();
     let root = TempDir::new("train-lock");
     let d = run(&cfg, &opts(&root)).unwrap().run_dir;
     let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
@@ -482,22 +448,10 @@ fn a_second_writer_of_a_run_is_refused_while_the_first_holds_it() {
 #[test]
 fn ctrl_c_during_the_final_evaluation_stops_it_with_interrupted() {
     let root = TempDir::new("train-sigeval");
-    let cfg_path = root.join("c.toml");
-    std::fs::write(&cfg_path, "envs = 4\n[train]\nsteps = 2\nlearning_starts = 0\nlog_every = 1\neval_episodes = 100000\nreplay_size = 1000\n[train.td3]\nhidden = [16, 16]\nbatch_size = 16\n").unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args([
-            "train",
-            "--device",
-            "cpu",
-            "--config",
-            cfg_path.to_str().unwrap(),
-            "--out",
-            root.to_str().unwrap(),
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_train(
+        &root,
+        "envs = 4\n[train]\nsteps = 2\nlearning_starts = 0\nlog_every = 1\neval_episodes = 100000\nreplay_size = 1000\n[train.td3]\nhidden = [16, 16]\nbatch_size = 16\n",
+    );
     let stderr = child.stderr.take().unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {

@@ -97,3 +97,79 @@ pub fn small_task() -> shoal::config::Config {
     cfg.train.td3.gamma = 0.9;
     cfg
 }
+
+/// A short run of [`small_task`] on 8 environments (the tests of the run directory, resume,
+/// locking and reproducibility): what differs between them, named; the default is 120 steps with
+/// two demonstration rows, learning from 400 transitions, a row every 40 steps, a checkpoint every
+/// 100, 4 evaluation episodes.
+pub struct Short {
+    /// Rows flown by the baseline (`train.guide_envs`).
+    pub guide_envs: u32,
+    /// `train.steps`.
+    pub steps: u64,
+    /// `train.learning_starts`.
+    pub learning_starts: u64,
+    /// `train.log_every`.
+    pub log_every: u64,
+    /// `train.checkpoint_every`.
+    pub checkpoint_every: u64,
+    /// `train.eval_episodes`.
+    pub eval_episodes: u32,
+}
+
+impl Default for Short {
+    fn default() -> Short {
+        Short {
+            guide_envs: 2,
+            steps: 120,
+            learning_starts: 400,
+            log_every: 40,
+            checkpoint_every: 100,
+            eval_episodes: 4,
+        }
+    }
+}
+
+impl Short {
+    /// Thirty steps with no demonstrations, learning from 80 transitions, a row every 10 steps
+    /// and a checkpoint at the end.
+    pub fn tiny() -> Short {
+        Short {
+            guide_envs: 0,
+            steps: 30,
+            learning_starts: 80,
+            log_every: 10,
+            checkpoint_every: 30,
+            ..Short::default()
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> shoal::config::Config {
+        let mut cfg = small_task();
+        cfg.envs = 8;
+        cfg.train.guide_envs = self.guide_envs;
+        cfg.train.steps = self.steps;
+        cfg.train.learning_starts = self.learning_starts;
+        cfg.train.log_every = self.log_every;
+        cfg.train.checkpoint_every = self.checkpoint_every;
+        cfg.train.eval_episodes = self.eval_episodes;
+        cfg
+    }
+}
+
+/// Starts `trainer train --device cpu --config <root>/c.toml --out <root>` with `config` as the
+/// file, stdout and stderr piped.
+pub fn spawn_train(root: &std::path::Path, config: &str) -> std::process::Child {
+    let cfg_path = root.join("c.toml");
+    std::fs::write(&cfg_path, config).unwrap();
+    Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["train", "--device", "cpu", "--config"])
+        .arg(&cfg_path)
+        .arg("--out")
+        .arg(root)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
