@@ -1199,6 +1199,11 @@ mod tests {
     //! offending key named.
     use super::*;
 
+    /// The error line `text` gives as file `origin`.
+    fn error_of(text: &str, origin: &str) -> String {
+        Config::from_toml(text, origin).unwrap_err().to_string()
+    }
+
     #[test]
     fn embedded_default_equals_impl_default() {
         assert_eq!(Config::embedded(), Config::default());
@@ -1206,24 +1211,18 @@ mod tests {
 
     #[test]
     fn unknown_key_is_named_with_its_table() {
-        let err = Config::from_toml("[env]\nmax_step = 10\n", "x.toml")
-            .unwrap_err()
-            .to_string();
+        let err = error_of("[env]\nmax_step = 10\n", "x.toml");
         assert!(
             err.contains("x.toml") && err.contains("`env.max_step`"),
             "{err}"
         );
-        let err = Config::from_toml("[[formation.followers]]\nsidee = \"left\"\n", "y.toml")
-            .unwrap_err()
-            .to_string();
+        let err = error_of("[[formation.followers]]\nsidee = \"left\"\n", "y.toml");
         assert!(err.contains("`formation.followers[0].sidee`"), "{err}");
     }
 
     #[test]
     fn wrong_type_names_line_and_key() {
-        let err = Config::from_toml("seed = 1\n[env]\nmax_steps = \"many\"\n", "z.toml")
-            .unwrap_err()
-            .to_string();
+        let err = error_of("seed = 1\n[env]\nmax_steps = \"many\"\n", "z.toml");
         assert!(
             err.starts_with("z.toml:3:") && err.contains("`env.max_steps`"),
             "{err}"
@@ -1232,26 +1231,20 @@ mod tests {
 
     #[test]
     fn out_of_range_value_names_key_and_range() {
-        let err = Config::from_toml("approach = 3\n", "a.toml")
-            .unwrap_err()
-            .to_string();
+        let err = error_of("approach = 3\n", "a.toml");
         assert!(
             err.contains("`approach`") && err.contains("[1, 2]") && err.contains("got 3"),
             "{err}"
         );
-        let err = Config::from_toml("[env]\ndecision_interval = 0.25\n", "a.toml")
-            .unwrap_err()
-            .to_string();
+        let err = error_of("[env]\ndecision_interval = 0.25\n", "a.toml");
         assert!(
             err.contains("env.decision_interval") && err.contains("whole multiple"),
             "{err}"
         );
-        let err = Config::from_toml(
+        let err = error_of(
             "[[formation.followers]]\nleader = 1\n[[formation.followers]]\nleader = 0\n",
             "t.toml",
-        )
-        .unwrap_err()
-        .to_string();
+        );
         assert!(
             err.contains("formation.followers[0].leader"),
             "a follower may not lead itself: {err}"

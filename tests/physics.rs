@@ -27,6 +27,19 @@ fn run(
     out
 }
 
+/// [`run`] from 1.5 m/s straight ahead at the origin, no current, 0.1 s steps.
+fn cruising(plant: &Plant, x_prop: f32, rudder: f32, secs: f32) -> Vec<VehicleState> {
+    run(
+        plant,
+        [0.0, 0.0, 0.0, 1.5, 0.0, 0.0],
+        x_prop,
+        rudder,
+        (0.0, 0.0),
+        0.1,
+        secs,
+    )
+}
+
 #[test]
 fn thrust_3_64_n_settles_at_1_5_m_s() {
     let p = plant_of(Preset::Paper);
@@ -87,15 +100,7 @@ fn mirrored_rudder_gives_mirrored_turns() {
 fn positive_rudder_turns_clockwise() {
     // N_uuδr < 0: a positive rudder gives a negative (clockwise, rightward) yaw rate.
     let p = plant_of(Preset::Paper);
-    let a = run(
-        &p,
-        [0.0, 0.0, 0.0, 1.5, 0.0, 0.0],
-        8.0,
-        5f32.to_radians(),
-        (0.0, 0.0),
-        0.1,
-        5.0,
-    );
+    let a = cruising(&p, 8.0, 5f32.to_radians(), 5.0);
     assert!(a.last().unwrap()[5] < 0.0 && a.last().unwrap()[1] < 0.0);
 }
 
@@ -186,15 +191,7 @@ fn rk4_at_0_1_s_agrees_with_0_01_s_within_0_1_percent_of_distance() {
 fn short_rudder_pulse_leaves_a_steady_turn() {
     // Directional instability: after a 2 s, 5° pulse the yaw rate does not decay back to zero.
     let p = plant_of(Preset::Paper);
-    let after_pulse = run(
-        &p,
-        [0.0, 0.0, 0.0, 1.5, 0.0, 0.0],
-        3.64,
-        5f32.to_radians(),
-        (0.0, 0.0),
-        0.1,
-        2.0,
-    );
+    let after_pulse = cruising(&p, 3.64, 5f32.to_radians(), 2.0);
     let s = *after_pulse.last().unwrap();
     let later = run(&p, s, 3.64, 0.0, (0.0, 0.0), 0.1, 60.0);
     let r_end = later.last().unwrap()[5];

@@ -7,13 +7,16 @@ use crate::sim::rng::{Key, Stream, draw_u32};
 
 use crate::learn::td3::Batch;
 
-/// Field order in [`Replay::fields`].
-const OBS: usize = 0;
-const ACT: usize = 1;
-const REWARD: usize = 2;
-const NEXT_OBS: usize = 3;
-const TERMINATED: usize = 4;
-const DEMO: usize = 5;
+/// The ring's fields, in [`Replay::fields`] order.
+#[derive(Clone, Copy)]
+enum Field {
+    Obs,
+    Act,
+    Reward,
+    NextObs,
+    Terminated,
+    Demo,
+}
 
 /// The ring.
 pub struct Replay {
@@ -97,22 +100,26 @@ impl Replay {
             None => None,
         };
         let fields = [
-            (OBS, &b.obs),
-            (ACT, &b.act),
-            (REWARD, &b.reward),
-            (NEXT_OBS, &b.next_obs),
-            (TERMINATED, &b.terminated),
+            (Field::Obs, &b.obs),
+            (Field::Act, &b.act),
+            (Field::Reward, &b.reward),
+            (Field::NextObs, &b.next_obs),
+            (Field::Terminated, &b.terminated),
         ];
-        for (f, src) in fields.into_iter().chain(demo.map(|d| (DEMO, d))) {
+        for (f, src) in fields.into_iter().chain(demo.map(|d| (Field::Demo, d))) {
             let d = src.dims()[1];
-            let dst = self.fields[f].take().expect("replay field present");
-            self.fields[f] =
+            let dst = self.fields[f as usize]
+                .take()
+                .expect("replay field present");
+            self.fields[f as usize] =
                 Some(dst.slice_assign([at..at + k, 0..d], src.clone().slice([rows.clone(), 0..d])));
         }
     }
 
-    fn field(&self, f: usize) -> Tensor<2> {
-        self.fields[f].clone().expect("replay field present")
+    fn field(&self, f: Field) -> Tensor<2> {
+        self.fields[f as usize]
+            .clone()
+            .expect("replay field present")
     }
 
     /// A uniform mini-batch of `size` rows (with replacement), the indices drawn from the
@@ -125,12 +132,12 @@ impl Replay {
             .collect();
         let idx = Tensor::<1, Int>::from_data(TensorData::new(rows, [size]), &self.device);
         Batch {
-            obs: self.field(OBS).select(0, idx.clone()),
-            act: self.field(ACT).select(0, idx.clone()),
-            reward: self.field(REWARD).select(0, idx.clone()),
-            next_obs: self.field(NEXT_OBS).select(0, idx.clone()),
-            terminated: self.field(TERMINATED).select(0, idx.clone()),
-            demo: self.demos.then(|| self.field(DEMO).select(0, idx)),
+            obs: self.field(Field::Obs).select(0, idx.clone()),
+            act: self.field(Field::Act).select(0, idx.clone()),
+            reward: self.field(Field::Reward).select(0, idx.clone()),
+            next_obs: self.field(Field::NextObs).select(0, idx.clone()),
+            terminated: self.field(Field::Terminated).select(0, idx.clone()),
+            demo: self.demos.then(|| self.field(Field::Demo).select(0, idx)),
         }
     }
 }

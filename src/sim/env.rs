@@ -340,15 +340,21 @@ impl BatchedEnv {
     /// Resets every row with step key 0 and writes its observation.
     pub fn reset_all(&mut self) {
         self.step = 0;
-        let p = &self.params;
+        self.reobserve(|p, key, row| reset_row(p, key, row));
+    }
+
+    /// Applies `f` to every row (with its step key), writes each row's observation, and makes
+    /// `final_obs` equal to it (no episode ended).
+    fn reobserve(&mut self, f: impl Fn(&EnvParams, Key, &mut RowState) + Sync + Send) {
+        let (p, k) = (&self.params, self.step);
         for_each_row(
             &self.pool,
             &mut self.rows,
             &mut self.out.obs,
             p.obs_row,
             |i, row, obs| {
-                let key = Key::new(p.cfg.seed, i as u32, 0);
-                reset_row(p, key, row);
+                let key = Key::new(p.cfg.seed, i as u32, k);
+                f(p, key, row);
                 observe(p, key, row, obs);
             },
         );
@@ -442,19 +448,7 @@ impl BatchedEnv {
     /// Recomputes every row's observation from its state (after `rows_mut` edits); the history
     /// is refilled with the current measured states, as at a reset.
     pub fn refresh_obs(&mut self) {
-        let p = &self.params;
-        let k = self.step;
-        for_each_row(
-            &self.pool,
-            &mut self.rows,
-            &mut self.out.obs,
-            p.obs_row,
-            |i, row, obs| {
-                fill_history(p, row);
-                observe(p, Key::new(p.cfg.seed, i as u32, k), row, obs);
-            },
-        );
-        self.out.final_obs.copy_from_slice(&self.out.obs);
+        self.reobserve(|p, _, row| fill_history(p, row));
     }
 
     /// Turns obstacles on or off for episodes that start from now on (a curriculum's phases).
