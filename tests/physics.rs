@@ -40,19 +40,21 @@ fn cruising(plant: &Plant, x_prop: f32, rudder: f32, secs: f32) -> Vec<VehicleSt
     )
 }
 
+/// `trainer simulate`'s integration: from rest at the origin, constant thrust and a centred
+/// rudder for `secs`, 0.1 s steps, no current.
+fn from_rest(plant: &Plant, secs: f32, x_prop: f32) -> Vec<(f32, VehicleState)> {
+    let seg = Segment {
+        t_end: secs,
+        x_prop,
+        rudder: 0.0,
+    };
+    simulate(plant, &[seg], 0.1, (0.0, 0.0))
+}
+
 #[test]
 fn thrust_3_64_n_settles_at_1_5_m_s() {
     let p = plant_of(Preset::Paper);
-    let traj = simulate(
-        &p,
-        &[Segment {
-            t_end: 300.0,
-            x_prop: 3.64,
-            rudder: 0.0,
-        }],
-        0.1,
-        (0.0, 0.0),
-    );
+    let traj = from_rest(&p, 300.0, 3.64);
     let u = traj.last().unwrap().1[3];
     assert!(
         (u - 1.5).abs() <= 0.015,
@@ -107,16 +109,7 @@ fn positive_rudder_turns_clockwise() {
 #[test]
 fn straight_running_with_zero_rudder_stays_straight() {
     let p = plant_of(Preset::Paper);
-    let traj = simulate(
-        &p,
-        &[Segment {
-            t_end: 200.0,
-            x_prop: 13.0,
-            rudder: 0.0,
-        }],
-        0.1,
-        (0.0, 0.0),
-    );
+    let traj = from_rest(&p, 200.0, 13.0);
     let end = traj.last().unwrap().1;
     assert!(
         end[0] > 300.0,
