@@ -492,3 +492,61 @@ fn ctrl_c_during_the_final_evaluation_stops_it_with_interrupted() {
         "{rest:?}"
     );
 }
+
+#[test]
+fn several_seeds_are_evaluated_on_the_same_episodes_and_aggregated_by_iqm() {
+    let root = TempDir::new("train-seeds");
+    let mut dirs = Vec::new();
+    for seed in [0, 1] {
+        let mut cfg = Short::tiny().config();
+        cfg.seed = seed;
+        dirs.push(run(&cfg, &opts(&root)).unwrap().run_dir);
+    }
+    let eval = |policies: &[&PathBuf]| {
+        let mut args = vec![
+            "eval".to_string(),
+            "--episodes".into(),
+            "24".into(),
+            "--json".into(),
+        ];
+        for p in policies {
+            args.push("--policy".into());
+            args.push(p.display().to_string());
+        }
+        let o = Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let both = eval(&[&dirs[0], &dirs[1]]);
+    let seeds = both["policies"].as_array().unwrap();
+    assert_eq!(seeds.len(), 2);
+    // Each seed's numbers are those of evaluating it alone: the same episodes.
+    for (k, d) in dirs.iter().enumerate() {
+        let alone = eval(&[d]);
+        for key in ["success_rate", "formation_dist_rmse_m", "mean_return"] {
+            assert_eq!(seeds[k][key], alone[key], "seed {k}, {key}");
+        }
+        assert_eq!(seeds[k]["training_seed"], k as u64);
+    }
+    // Two seeds: the IQM trims nothing, so it is their mean; the interval spans their values.
+    let r: Vec<f64> = (0..2)
+        .map(|k| seeds[k]["mean_return"][0].as_f64().unwrap())
+        .collect();
+    let agg = &both["across_seeds"]["mean_return_leader"];
+    assert!(
+        (agg["iqm"].as_f64().unwrap() - (r[0] + r[1]) / 2.0).abs() < 1e-9,
+        "{agg}"
+    );
+    let (lo, hi) = (
+        agg["ci95"][0].as_f64().unwrap(),
+        agg["ci95"][1].as_f64().unwrap(),
+    );
+    assert!(
+        lo >= r[0].min(r[1]) - 1e-9 && hi <= r[0].max(r[1]) + 1e-9,
+        "{agg}"
+    );
+    assert_eq!(agg["per_seed"].as_array().unwrap().len(), 2);
+}

@@ -20,6 +20,7 @@
 
 pub mod baseline;
 pub mod scenario;
+pub mod seeds;
 
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{Rng, SeedableRng};

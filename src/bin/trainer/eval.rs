@@ -19,9 +19,10 @@ use shoal::report::figures::write_scenario;
 #[derive(Clone, Debug, clap::Args)]
 pub struct EvalOptions {
     /// Policy folder (`metadata.toml` + safetensors), run directory or checkpoint; default: the
-    /// shipped policy of the approach (`policies/approach<A>`).
+    /// shipped policy of the approach (`policies/approach<A>`). Repeat it (one per training seed
+    /// of a recipe) to evaluate them all on the same episodes and aggregate across the seeds.
     #[arg(long)]
-    pub policy: Option<PathBuf>,
+    pub policy: Vec<PathBuf>,
     /// The classical controller instead of a learned policy.
     #[arg(long)]
     pub baseline: bool,
@@ -74,25 +75,44 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         Opened::Wgpu(d) => (d.device.clone(), Some((&d.device, d.max_binding))),
         Opened::Cpu => (Device::flex(), None),
     };
-    // The controller and the configuration its episodes run under.
-    let policy: Option<Policy> = match (&o.policy, o.baseline) {
-        (Some(_), true) => {
-            return Err(InputError::new("--policy and --baseline: give one of them"));
+    // The controllers and the configuration their episodes run under.
+    if !o.policy.is_empty() && o.baseline {
+        return Err(InputError::new("--policy and --baseline: give one of them"));
+    }
+    let mut policies: Vec<Policy> = Vec::new();
+    for dir in &o.policy {
+        policies.push(load(dir, &device)?);
+    }
+    if o.policy.is_empty() && !o.baseline {
+        let dir = shipped_dir(o.approach.unwrap_or(Approach::AllSense));
+        if !dir.join("metadata.toml").exists() {
+            return Err(InputError::new(format!(
+                "{}: no shipped policy for approach {} (train one, or give --policy DIR or --baseline)",
+                dir.display(),
+                o.approach.unwrap_or(Approach::AllSense)
+            )));
         }
-        (Some(dir), false) => Some(load(dir, &device)?),
-        (None, false) => {
-            let dir = shipped_dir(o.approach.unwrap_or(Approach::AllSense));
-            if !dir.join("metadata.toml").exists() {
-                return Err(InputError::new(format!(
-                    "{}: no shipped policy for approach {} (train one, or give --policy DIR or --baseline)",
-                    dir.display(),
-                    o.approach.unwrap_or(Approach::AllSense)
-                )));
-            }
-            Some(load(&dir, &device)?)
-        }
-        (None, true) => None,
+        policies.push(load(&dir, &device)?);
+    }
+    // Several policies are seeds of one recipe: they must have been trained on the same task.
+    let task = |c: &Config| Config {
+        seed: 0,
+        train: Default::default(),
+        ..c.clone()
     };
+    if let Some((first, rest)) = policies.split_first() {
+        if let Some(other) = rest
+            .iter()
+            .find(|p| task(&p.meta.config) != task(&first.meta.config))
+        {
+            return Err(InputError::new(format!(
+                "--policy {}: trained on another task than --policy {} (their configs differ beyond `seed` and `[train]`), so they cannot share episodes",
+                other.dir.display(),
+                first.dir.display()
+            )));
+        }
+    }
+    let policy = policies.first();
     if o.config.is_some() && policy.is_some() {
         return Err(InputError::new(
             "--config: only with --baseline (a policy runs under the config it was trained with)",
@@ -155,7 +175,10 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         }
         (None, None) => Vec::new(),
     };
-    let mut ctl = match &policy {
+    if policies.len() > 1 {
+        return across_seeds(o, &cfg, &scenarios, &policies, &device, wgsl, &opened);
+    }
+    let mut ctl = match policy {
         Some(p) => Controller::Policy(p, device.clone()),
         None => Controller::Baseline,
     };
@@ -230,7 +253,7 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         }
     }
     let total = metrics(&all, cfg.env.decision_interval);
-    let controller = match &policy {
+    let controller = match policy {
         Some(p) => format!("learned ({})", p.dir.display()),
         None => "baseline (LOS + PID leader, slot tracking, potential field)".into(),
     };
@@ -296,6 +319,121 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         for f in &files {
             out.push_str(&format!("wrote {}\n", f.display()));
         }
+    }
+    Ok(out)
+}
+
+/// Several policies (training seeds of one recipe) on the same episodes: each seed's pooled
+/// metrics, then each metric's IQM across the seeds with its bootstrap interval
+/// (`shoal::eval::seeds`), as a table or one JSON object.
+fn across_seeds(
+    o: &EvalOptions,
+    cfg: &Config,
+    scenarios: &[Scenario],
+    policies: &[Policy],
+    device: &Device,
+    wgsl: Option<(&Device, u64)>,
+    opened: &Opened,
+) -> Result<String, InputError> {
+    use shoal::eval::seeds::aggregate;
+    if o.plots.is_some() {
+        return Err(InputError::new(
+            "--plots: draws one policy's episodes; give a single --policy",
+        ));
+    }
+    let mut per_seed: Vec<EvalMetrics> = Vec::new();
+    for p in policies {
+        let mut ctl = Controller::Policy(p, device.clone());
+        let mut all = Vec::new();
+        if scenarios.is_empty() {
+            let req = Request {
+                cfg,
+                episodes: o.episodes,
+                seed: o.seed,
+                scenario: None,
+                record: 0,
+                wgsl,
+            };
+            all.extend(run(&req, &mut ctl)?.0);
+        }
+        for s in scenarios {
+            let req = Request {
+                cfg,
+                episodes: s.episodes_or(o.episodes, cfg),
+                seed: o.seed,
+                scenario: Some(s),
+                record: 0,
+                wgsl,
+            };
+            all.extend(run(&req, &mut ctl)?.0);
+        }
+        per_seed.push(metrics(&all, cfg.env.decision_interval));
+    }
+    let across = aggregate(&per_seed);
+    if o.json {
+        let seeds: Vec<serde_json::Value> = policies
+            .iter()
+            .zip(&per_seed)
+            .map(|(p, m)| {
+                let mut v = serde_json::to_value(m).expect("metrics serialise");
+                let obj = v.as_object_mut().expect("object");
+                obj.insert("policy".into(), p.dir.display().to_string().into());
+                obj.insert("training_seed".into(), p.meta.seed.into());
+                v
+            })
+            .collect();
+        let mut agg = serde_json::Map::new();
+        for (name, a) in &across {
+            agg.insert(name.clone(), serde_json::to_value(a).expect("serialise"));
+        }
+        let obj = serde_json::json!({
+            "controller": "learned",
+            "approach": cfg.approach.number(),
+            "seed": o.seed,
+            "vehicles": cfg.num_vehicles(),
+            "device": opened.describe(),
+            "disturbances": {
+                "current": cfg.current.enabled,
+                "delay": cfg.delay.enabled,
+                "nav_error": cfg.nav_error.enabled,
+            },
+            "scenarios": scenarios.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
+            "policies": seeds,
+            "across_seeds": agg,
+        });
+        return Ok(format!("{obj}\n"));
+    }
+    let mut out = format!(
+        "eval: {} policies (training seeds) on the same {} episodes each | {} | approach {} | current {} | delay {} | nav error {}\n",
+        policies.len(),
+        per_seed[0].episodes,
+        opened.describe(),
+        cfg.approach,
+        cfg.current.enabled,
+        cfg.delay.enabled,
+        cfg.nav_error.enabled
+    );
+    for (p, m) in policies.iter().zip(&per_seed) {
+        out.push_str(&format!(
+            "  seed {:<6} success {:5.1}% | collision {:5.1}% | formation RMS {:.2} m, {:.1} deg | rudder {:.1} deg/s | {}\n",
+            p.meta.seed,
+            100.0 * m.success_rate.value,
+            100.0 * m.collision_rate.value,
+            m.formation_dist_rmse_m.value,
+            m.formation_angle_rmse_deg.value,
+            m.mean_rudder_rate_deg_s.value,
+            p.dir.display()
+        ));
+    }
+    out.push_str(&format!(
+        "across the {} seeds: interquartile mean [95 % bootstrap interval over the seeds]\n",
+        policies.len()
+    ));
+    for (name, a) in &across {
+        out.push_str(&format!(
+            "  {name:<26} {:10.4} [{:.4}, {:.4}]\n",
+            a.iqm, a.ci95[0], a.ci95[1]
+        ));
     }
     Ok(out)
 }
