@@ -4,7 +4,8 @@
 //!
 //! The folders are the architecture; each depends only on those above it in this list:
 //! - [`config`], [`error`], [`memory`], [`interrupt`]: the run configuration and its validation,
-//!   errors for people (one line, exit code 2), the memory a run may plan for, Ctrl-C.
+//!   errors for people (one line, exit code 2), the memory a run may plan for, Ctrl-C; [`proto`],
+//!   the protobuf wire format the TensorBoard files and ONNX models are written in.
 //! - [`sim`]: the CPU reference — generator, plant, geometry, rewards, the batched environment,
 //!   `simulate` and `rollout`.
 //! - [`gpu`]: the wgpu device and the WGSL twin of the environment (kernels in `gpu/shaders/`).
@@ -30,6 +31,7 @@ pub mod gpu;
 pub mod interrupt;
 pub mod learn;
 pub mod memory;
+pub mod proto;
 pub mod report;
 pub mod runlog;
 pub mod sim;

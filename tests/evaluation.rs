@@ -564,3 +564,70 @@ fn shipped_recipes_are_the_configs_the_shipped_policies_were_trained_with() {
         assert_eq!(recipe, trained, "configs/shipped_approach{a}.toml");
     }
 }
+
+#[test]
+fn export_writes_onnx_and_torch_layout_actors_with_a_contract_matching_the_observation() {
+    let dir = TempDir::new("eval-deploy");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let policy = root.join("policies/approach2");
+    for format in ["onnx", "safetensors-torch"] {
+        let out = dir.join(format);
+        let o = trainer(&[
+            "export",
+            "--run",
+            policy.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--format",
+            format,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let contract: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("contract.json")).unwrap())
+                .unwrap();
+        let cfg = shoal::learn::policy::read_meta(&policy).unwrap().config;
+        for (r, role) in shoal::config::ROLES.iter().enumerate() {
+            let v = (0..cfg.num_vehicles())
+                .find(|v| shoal::config::role_of(&cfg, *v) == r)
+                .unwrap();
+            let c = &contract["roles"][role];
+            assert_eq!(
+                c["observation_size"],
+                shoal::sim::env::obs_dim(&cfg, v) as u64
+            );
+            assert_eq!(
+                c["observation"].as_array().unwrap().len(),
+                shoal::sim::env::obs_dim(&cfg, v)
+            );
+            let file = if format == "onnx" {
+                format!("{role}.onnx")
+            } else {
+                format!("{role}.torch.safetensors")
+            };
+            let bytes = std::fs::read(out.join(&file)).unwrap();
+            if format == "onnx" {
+                // The graph names its ops and the opset is in the model (ONNX's protobuf).
+                for op in [&b"Gemm"[..], b"Relu", b"Tanh"] {
+                    assert!(bytes.windows(op.len()).any(|w| w == op), "{file}");
+                }
+            } else {
+                let hl = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+                let h: serde_json::Value = serde_json::from_slice(&bytes[8..8 + hl]).unwrap();
+                assert_eq!(
+                    h["l1.weight"]["shape"][1],
+                    shoal::sim::env::obs_dim(&cfg, v) as u64
+                );
+            }
+        }
+    }
+    let o = trainer(&[
+        "export",
+        "--run",
+        policy.to_str().unwrap(),
+        "--out",
+        "/tmp/x",
+        "--format",
+        "tflite",
+    ]);
+    assert_input_error(&o, &["--format", "onnx"]);
+}

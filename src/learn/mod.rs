@@ -6,8 +6,10 @@
 //! - [`roles`]: each vehicle's observations to the actor of its role, and back.
 //! - [`replay`]: the replay ring on the learner's device.
 //! - [`noise`]: Ornstein–Uhlenbeck exploration noise (eq. 24), on the host and on the device.
+//! - [`deploy`]: ONNX and PyTorch-layout exports with their contract.
 //! - [`policy`]: shipped policies (safetensors actors + metadata), loading run directories.
 
+pub mod deploy;
 pub mod noise;
 pub mod policy;
 pub mod replay;

@@ -9,6 +9,8 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
+use crate::proto::{bytes_field as field_bytes, varint};
+
 /// CRC-32C (Castagnoli), bitwise-reflected table.
 fn crc32c(data: &[u8]) -> u32 {
     static TABLE: std::sync::OnceLock<[u32; 256]> = std::sync::OnceLock::new();
@@ -37,20 +39,6 @@ fn crc32c(data: &[u8]) -> u32 {
 fn masked_crc(data: &[u8]) -> u32 {
     let c = crc32c(data);
     (c.rotate_right(15)).wrapping_add(0xa282_ead8)
-}
-
-fn varint(mut v: u64, out: &mut Vec<u8>) {
-    while v >= 0x80 {
-        out.push((v as u8) | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
-}
-
-fn field_bytes(field: u32, bytes: &[u8], out: &mut Vec<u8>) {
-    varint(((field << 3) | 2) as u64, out);
-    varint(bytes.len() as u64, out);
-    out.extend_from_slice(bytes);
 }
 
 /// `Event { wall_time = 1 (double), step = 2 (int64), file_version = 3 | summary = 5 }`.

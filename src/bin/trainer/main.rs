@@ -127,6 +127,14 @@ enum Command {
         /// Where it trained, for runs that did not record it (before summary.json existed).
         #[arg(long)]
         trained_on: Option<String>,
+        /// burn (a policy folder `trainer eval` reads), onnx (`<role>.onnx`) or safetensors-torch
+        /// (`<role>.torch.safetensors`, nn.Linear layout); the last two with `contract.json`.
+        #[arg(long, default_value = "burn")]
+        format: shoal::learn::deploy::Format,
+        /// Also record this many observations per role from the policy's own episodes, with its
+        /// actions on them, into `parity/` (for `scripts/onnx_parity.sh`).
+        #[arg(long)]
+        parity: Option<usize>,
     },
     /// Draws a run's training curves (PNG and SVG) from its metrics.csv.
     Plot {
@@ -302,13 +310,57 @@ fn run(cli: Cli) -> Result<(), InputError> {
             run,
             out,
             trained_on,
+            format,
+            parity,
         } => {
+            use shoal::learn::deploy::{self, Format};
             let dev = burn::tensor::Device::flex();
             let mut p = shoal::learn::policy::load_as(&run, &dev, "--run")?;
             if let Some(d) = trained_on {
                 p.meta.device = d;
             }
-            shoal::learn::policy::export(&p, &out)?;
+            match format {
+                Format::Burn => shoal::learn::policy::export(&p, &out)?,
+                _ => {
+                    for f in deploy::write(&p, &out, format)? {
+                        println!("wrote {}", f.display());
+                    }
+                }
+            }
+            if let Some(n) = parity {
+                if !(1..=1_000_000).contains(&n) {
+                    return Err(InputError::new(format!(
+                        "--parity: must be in [1, 1000000] (got {n})"
+                    )));
+                }
+                let dir = out.join("parity");
+                let io = |e: std::io::Error| InputError::new(format!("{}: {e}", dir.display()));
+                std::fs::create_dir_all(&dir).map_err(io)?;
+                let mut index = serde_json::Map::new();
+                for (r, (obs, act)) in deploy::record(&p, n, 20261216, &dev)?
+                    .into_iter()
+                    .enumerate()
+                {
+                    if act.is_empty() {
+                        continue;
+                    }
+                    let role = shoal::config::ROLES[r];
+                    let bytes =
+                        |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+                    std::fs::write(dir.join(format!("{role}.obs.f32")), bytes(&obs)).map_err(io)?;
+                    std::fs::write(dir.join(format!("{role}.act.f32")), bytes(&act)).map_err(io)?;
+                    index.insert(
+                        role.into(),
+                        serde_json::json!({"rows": act.len() / 2, "obs_dim": obs.len() / (act.len() / 2)}),
+                    );
+                }
+                std::fs::write(
+                    dir.join("parity.json"),
+                    serde_json::Value::Object(index).to_string(),
+                )
+                .map_err(io)?;
+                println!("wrote {}", dir.display());
+            }
             println!(
                 "exported {} ({} steps, {:.0} s on {}) to {}",
                 run.display(),

@@ -52,6 +52,12 @@ impl Mlp {
         f.0
     }
 
+    /// The parameters in visiting order (`l1.weight` `[in, out]`, `l1.bias`, `l2.…`, `l3.…`),
+    /// on the host.
+    pub fn params(&self) -> Vec<Vec<f32>> {
+        params_of(self)
+    }
+
     /// Forward pass without an output activation.
     pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
         self.l3
