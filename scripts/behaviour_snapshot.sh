@@ -28,25 +28,9 @@ done
 "$T" eval --approach 1 --scenario fig11 --plots "$OUT/fig11" --json > "$OUT/fig11.json"
 "$T" eval --approach 2 --scenario fig15 > "$OUT/fig15_table.txt"
 "$T" eval --baseline --episodes 200 --current > "$OUT/baseline_current_table.txt"
-cat > "$OUT/small.toml" <<'TOML'
-observation = "extended"
-[env]
-max_steps = 60
-[obstacles]
-count = 2
-on_path = 1
-[train]
-learning_starts = 800
-log_every = 50
-checkpoint_every = 200
-eval_episodes = 32
-replay_size = 20000
-[train.td3]
-hidden = [32, 32]
-batch_size = 64
-TOML
+
 runs=$(mktemp -d)
-"$T" train --device cpu --config "$OUT/small.toml" --envs 16 --steps 400 --seed 5 --out "$runs" > /dev/null 2>&1
+"$T" train --device cpu --config scripts/snapshot_train.toml --envs 16 --steps 400 --seed 5 --out "$runs" > /dev/null 2>&1
 run=$(ls -d "$runs"/*/)
 # Drop the wall-clock column (charts/SPS, the second).
 cut -d, -f1,3- "$run/metrics.csv" > "$OUT/train_metrics.csv"

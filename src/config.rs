@@ -528,19 +528,11 @@ impl Default for FormationConfig {
             leader_start: [250.0, 250.0],
             start_heading_deg: 90.0,
             followers: vec![
+                FollowerConfig::default(),
                 FollowerConfig {
-                    leader: 0,
-                    side: Side::Left,
-                    distance: 25.0,
-                    angle_deg: 150.0,
-                    start: [220.0, 220.0],
-                },
-                FollowerConfig {
-                    leader: 0,
                     side: Side::Right,
-                    distance: 25.0,
-                    angle_deg: 150.0,
                     start: [280.0, 220.0],
+                    ..FollowerConfig::default()
                 },
             ],
         }
@@ -787,18 +779,7 @@ impl Config {
             ));
         }
         let a = e.arena_size as f64;
-        range(
-            "formation.leader_start[0]",
-            f.leader_start[0] as f64,
-            0.0,
-            a,
-        )?;
-        range(
-            "formation.leader_start[1]",
-            f.leader_start[1] as f64,
-            0.0,
-            a,
-        )?;
+        in_arena("formation.leader_start", f.leader_start, a)?;
         range(
             "formation.start_heading_deg",
             f.start_heading_deg as f64,
@@ -815,8 +796,7 @@ impl Config {
                 a / 2.0,
             )?;
             range(&format!("{k}.angle_deg"), fc.angle_deg as f64, 0.0, 180.0)?;
-            range(&format!("{k}.start[0]"), fc.start[0] as f64, 0.0, a)?;
-            range(&format!("{k}.start[1]"), fc.start[1] as f64, 0.0, a)?;
+            in_arena(&format!("{k}.start"), fc.start, a)?;
         }
         for (name, w) in TERMS.iter().zip(r.weights()) {
             range(&format!("reward.w_{name}"), w as f64, 0.0, 1e6)?;
@@ -1005,6 +985,14 @@ impl Config {
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("config serialises")
     }
+}
+
+/// Both coordinates of `p` (key `key[0]`, `key[1]`) in `[0, size]`.
+fn in_arena(key: &str, p: [f32; 2], size: f64) -> Result<(), (String, String)> {
+    for (i, x) in p.iter().enumerate() {
+        range(&format!("{key}[{i}]"), *x as f64, 0.0, size)?;
+    }
+    Ok(())
 }
 
 pub(crate) fn range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), (String, String)> {

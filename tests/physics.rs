@@ -129,24 +129,8 @@ fn straight_running_with_zero_rudder_stays_straight() {
 fn prestero_preset_damps_sway_more() {
     // An initial sway of 0.3 m/s at cruise speed: the larger cross-flow drag kills it faster.
     let s0 = [0.0, 0.0, 0.0, 1.5, 0.3, 0.0];
-    let paper = run(
-        &plant_of(Preset::Paper),
-        s0,
-        3.64,
-        0.0,
-        (0.0, 0.0),
-        0.01,
-        1.0,
-    );
-    let prestero = run(
-        &plant_of(Preset::Prestero),
-        s0,
-        3.64,
-        0.0,
-        (0.0, 0.0),
-        0.01,
-        1.0,
-    );
+    let [paper, prestero] = [Preset::Paper, Preset::Prestero]
+        .map(|preset| run(&plant_of(preset), s0, 3.64, 0.0, (0.0, 0.0), 0.01, 1.0));
     let (vp, vq) = (
         paper.last().unwrap()[4].abs(),
         prestero.last().unwrap()[4].abs(),

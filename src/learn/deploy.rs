@@ -112,14 +112,7 @@ fn node(op: &str, inputs: &[&str], output: &str) -> Vec<u8> {
 fn onnx_model(a: &Actor, role: &str) -> Vec<u8> {
     let [i, h0, h1, o] = a.dims;
     let shapes: [&[usize]; 6] = [&[i, h0], &[h0], &[h0, h1], &[h1], &[h1, o], &[o]];
-    let names = [
-        "l1.weight",
-        "l1.bias",
-        "l2.weight",
-        "l2.bias",
-        "l3.weight",
-        "l3.bias",
-    ];
+    let names = crate::learn::td3::MLP_PARAMS;
     let mut g = Vec::new();
     for (op, ins, out) in [
         ("Gemm", &["obs", "l1.weight", "l1.bias"][..], "h1_pre"),

@@ -508,20 +508,23 @@ impl Td3 {
     }
 }
 
+/// An [`Mlp`]'s parameter names in visiting order.
+pub const MLP_PARAMS: [&str; 6] = [
+    "l1.weight",
+    "l1.bias",
+    "l2.weight",
+    "l2.bias",
+    "l3.weight",
+    "l3.bias",
+];
+
 /// Module paths of an [`Mlp`]'s parameters in visiting order, under `prefix` (`""`, `"q1."`).
 fn param_paths(prefix: &str, n: usize) -> Vec<String> {
-    [
-        "l1.weight",
-        "l1.bias",
-        "l2.weight",
-        "l2.bias",
-        "l3.weight",
-        "l3.bias",
-    ]
-    .iter()
-    .take(n)
-    .map(|p| format!("{prefix}{p}"))
-    .collect()
+    MLP_PARAMS
+        .iter()
+        .take(n)
+        .map(|p| format!("{prefix}{p}"))
+        .collect()
 }
 
 /// Writes Adam states as burn 0.22's optimiser record (`<param id>.momentum.moment_1` /
