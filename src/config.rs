@@ -951,6 +951,8 @@ pub struct Overrides {
     pub envs: Option<u32>,
     /// `--observation`
     pub observation: Option<ObservationKind>,
+    /// `--set key.path=value`, in order (after the other flags).
+    pub sets: Vec<String>,
 }
 
 impl Config {
@@ -972,6 +974,7 @@ impl Config {
         if let Some(v) = o.observation {
             cfg.observation = v;
         }
+        let cfg = cfg.with_sets(&o.sets)?;
         let origin = file.map_or("<embedded default>".to_string(), |p| {
             p.display().to_string()
         });
@@ -984,6 +987,63 @@ impl Config {
     /// The configuration as TOML (for the run directory).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("config serialises")
+    }
+
+    /// This configuration with `--set key.path=value` overrides applied in order, each checked
+    /// like a key of a config file (known key, type, range). The value is TOML (`0.2`, `true`,
+    /// `[64, 64]`, `"paper"`); a bare word is taken as a string (`--set observation=extended`).
+    pub fn with_sets(&self, sets: &[String]) -> Result<Config, InputError> {
+        let mut cfg = self.clone();
+        for set in sets {
+            let origin = format!("--set {set}");
+            let Some((key, raw)) = set.split_once('=') else {
+                return Err(InputError::new(format!(
+                    "{origin}: expected key.path=value (e.g. --set env.max_steps=400)"
+                )));
+            };
+            let (key, raw) = (key.trim(), raw.trim());
+            let value = match format!("v = {raw}").parse::<toml::Table>() {
+                Ok(mut t) => t.remove("v").expect("parsed"),
+                Err(_) => toml::Value::String(raw.to_string()),
+            };
+            let mut table: toml::Table = cfg.to_toml().parse().expect("a config re-parses");
+            let parts: Vec<&str> = key.split('.').collect();
+            if parts.iter().any(|p| p.is_empty()) {
+                return Err(InputError::new(format!(
+                    "{origin}: `{key}` is not a key path"
+                )));
+            }
+            let mut at = &mut table;
+            for p in &parts[..parts.len() - 1] {
+                at = match at
+                    .entry(p.to_string())
+                    .or_insert_with(|| toml::Value::Table(Default::default()))
+                {
+                    toml::Value::Table(t) => t,
+                    _ => {
+                        return Err(InputError::new(format!(
+                            "{origin}: key `{key}`: `{p}` is not a table"
+                        )));
+                    }
+                };
+            }
+            at.insert(parts[parts.len() - 1].to_string(), value);
+            let text = toml::to_string(&table).expect("a table serialises");
+            cfg = Config::from_toml(&text, &origin).map_err(|e| {
+                // Errors found by the TOML reader point at a line of the synthetic text: name the
+                // flag instead.
+                let msg = e.to_string();
+                match msg.strip_prefix(&origin).and_then(|m| m.strip_prefix(':')) {
+                    Some(rest) => {
+                        let rest =
+                            rest.trim_start_matches(|c: char| c.is_ascii_digit() || c == ':');
+                        InputError::new(format!("{origin}:{rest}"))
+                    }
+                    None => e,
+                }
+            })?;
+        }
+        Ok(cfg)
     }
 }
 

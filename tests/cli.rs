@@ -381,3 +381,39 @@ fn thread_counts_run_names_and_usage_errors_are_one_line() {
     }
     assert!(trainer(&["--help"]).status.success());
 }
+
+#[test]
+fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
+    let dir = TempDir::new("cli-set");
+    let out = dir.join("resolved.toml");
+    let o = trainer(&[
+        "rollout",
+        "--envs",
+        "4",
+        "--steps",
+        "2",
+        "--set",
+        "env.max_steps=7",
+        "--set",
+        "observation=extended",
+        "--set",
+        "train.td3.hidden=[16, 8]",
+        "--write-config",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let cfg = shoal::config::Config::from_file(&out).unwrap();
+    assert_eq!(cfg.env.max_steps, 7);
+    assert_eq!(cfg.observation, shoal::config::ObservationKind::Extended);
+    assert_eq!(cfg.train.td3.hidden, [16, 8]);
+    for (set, must) in [
+        ("env.max_step=7", "unknown key `env.max_step`"),
+        ("env.max_steps=0", "[1, 10000000]"),
+        ("env.max_steps=many", "env.max_steps"),
+        ("train.td3.hidden=[1, 2, 3]", "invalid length 3"),
+        ("max_steps", "key.path=value"),
+    ] {
+        let o = trainer(&["rollout", "--steps", "1", "--set", set]);
+        assert_input_error(&o, &[&format!("--set {set}"), must]);
+    }
+}

@@ -222,6 +222,7 @@ fn random_policy(cfg: &Config, device: &Device) -> Policy {
             device: "test".into(),
             seed: 3,
             source: "tests/evaluation.rs".into(),
+            provenance: None,
             config: cfg.clone(),
         },
         dir: PathBuf::from("memory"),

@@ -96,6 +96,23 @@ fn run_directory_holds_config_metrics_events_and_checkpoints_and_resume_continue
     );
     assert!(d.join("checkpoints/step_100/leader/actor.bpk").exists());
     assert!(d.join("eval.json").exists());
+    // Provenance: program version, source commit (with its dirty flag), command line, device;
+    // carried into an exported policy's metadata.toml.
+    let summary = shoal::runlog::RunSummary::read(d).expect("summary.json");
+    let prov = summary.provenance.expect("provenance");
+    assert_eq!(prov.shoal_version, env!("CARGO_PKG_VERSION"));
+    assert!(
+        prov.git_commit.len() == 40 || prov.git_commit == "unknown",
+        "{prov:?}"
+    );
+    assert!(["true", "false", "unknown"].contains(&prov.git_dirty.as_str()));
+    assert!(!prov.command_line.is_empty() && prov.device == summary.device);
+    let exported = root.join("exported");
+    let dev = burn::tensor::Device::flex();
+    let p = shoal::learn::policy::load(d, &dev).unwrap();
+    shoal::learn::policy::export(&p, &exported).unwrap();
+    let meta = shoal::learn::policy::read_meta(&exported).unwrap();
+    assert_eq!(meta.provenance.as_ref(), Some(&prov));
     // Resume for 60 more steps: the step counter continues and metrics are appended.
     cfg.train.steps = 180;
     let s2 = run(

@@ -122,6 +122,14 @@ pub struct Trace {
     pub events: u32,
 }
 
+static PROGRESS: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether [`run`] shows its progress on stderr (redrawn in place, a few times a second, and only
+/// when stderr is a terminal): `trainer eval` turns it on.
+pub fn show_progress(on: bool) {
+    PROGRESS.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
 /// A batch to evaluate.
 pub struct Request<'a> {
     /// Base configuration (the policy's).
@@ -205,7 +213,18 @@ pub fn run(
             ..Trace::default()
         })
         .collect();
+    let progress = PROGRESS.load(std::sync::atomic::Ordering::Relaxed)
+        && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut shown = std::time::Instant::now();
     for k in 0..cfg.env.max_steps {
+        if progress && shown.elapsed().as_secs_f64() > 0.2 {
+            shown = std::time::Instant::now();
+            let ended = live.iter().filter(|l| !**l).count();
+            eprint!(
+                "\r\x1b[2Keval: {name} | decision {k}/{} | {ended}/{n} episodes ended",
+                cfg.env.max_steps
+            );
+        }
         if crate::interrupt::take() {
             return Err(InputError::interrupted(format!(
                 "Ctrl-C during the evaluation ({n} episodes, at decision {k}); nothing was written"
@@ -274,6 +293,9 @@ pub fn run(
         if live.iter().all(|l| !l) {
             break;
         }
+    }
+    if progress {
+        eprint!("\r\x1b[2K");
     }
     Ok((recs, traces))
 }

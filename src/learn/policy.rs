@@ -31,6 +31,10 @@ pub struct PolicyMeta {
     pub seed: u64,
     /// The run directory it was exported from.
     pub source: String,
+    /// How it was trained: program version, git commit, command line, device (absent for
+    /// policies exported before it was recorded). Before `config` in the file (a TOML table).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<crate::runlog::Provenance>,
     /// The run's full configuration (observation, approach, formation, rewards, learner).
     pub config: Config,
 }
@@ -116,11 +120,14 @@ pub fn load_as(dir: &Path, device: &Device, flag: &str) -> Result<Policy, InputE
         let meta = PolicyMeta {
             steps,
             wall_s: wall_until(dir, steps, &cfg)
-                .or(summary.as_ref().map(|s| s.0))
+                .or(summary.as_ref().map(|s| s.wall_s))
                 .unwrap_or(0.0),
-            device: summary.map_or_else(|| "unknown".into(), |s| s.1),
+            device: summary
+                .as_ref()
+                .map_or_else(|| "unknown".into(), |s| s.device.clone()),
             seed: cfg.seed,
             source: ck.display().to_string(),
+            provenance: summary.and_then(|s| s.provenance),
             config: cfg,
         };
         let files = ROLES.iter().map(|r| ck.join(r).join("actor.bpk")).collect();
@@ -216,8 +223,8 @@ fn wall_until(run: &Path, step: u64, cfg: &Config) -> Option<f64> {
 }
 
 /// `(wall_s, device)` from a run's `summary.json`, when training wrote one.
-fn read_summary(run: &Path) -> Option<(f64, String)> {
-    crate::runlog::RunSummary::read(run).map(|s| (s.wall_s, s.device))
+fn read_summary(run: &Path) -> Option<crate::runlog::RunSummary> {
+    crate::runlog::RunSummary::read(run)
 }
 
 /// Writes `policy` into `out` (`<role>.safetensors` + `metadata.toml`), each file through a

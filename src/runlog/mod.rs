@@ -14,6 +14,44 @@ pub mod metrics;
 pub mod rundir;
 pub mod tensorboard;
 
+/// Where a run (or a policy) came from: the program, its source and how it was invoked.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// The exact command line, arguments separated by spaces (quoted where they hold spaces).
+    pub command_line: String,
+    /// Where it ran.
+    pub device: String,
+    /// The git commit of the source tree the binary was built from (`unknown` outside git).
+    pub git_commit: String,
+    /// Whether that tree had uncommitted changes (`true`, `false`, `unknown`).
+    pub git_dirty: String,
+    /// shoal's version.
+    pub shoal_version: String,
+}
+
+impl Provenance {
+    /// This process's provenance, running on `device`.
+    pub fn current(device: &str) -> Provenance {
+        let args: Vec<String> = std::env::args()
+            .map(|a| {
+                if a.contains(char::is_whitespace) {
+                    format!("'{a}'")
+                } else {
+                    a
+                }
+            })
+            .collect();
+        Provenance {
+            command_line: args.join(" "),
+            device: device.to_string(),
+            git_commit: env!("SHOAL_GIT_COMMIT").to_string(),
+            git_dirty: env!("SHOAL_GIT_DIRTY").to_string(),
+            shoal_version: env!("CARGO_PKG_VERSION").to_string(),
+        }
+    }
+}
+
 /// `summary.json` of a run directory: written at the end of every `trainer train` (a resumed
 /// run's wall time adds to the earlier total), read by `trainer export`. Fields in the file's
 /// (alphabetical) order.
@@ -23,6 +61,9 @@ pub struct RunSummary {
     pub device: String,
     /// Environments stepped together.
     pub envs: usize,
+    /// The last invocation that trained it (absent in runs from before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<Provenance>,
     /// Batched steps done.
     pub steps: u64,
     /// Training wall time over every invocation, s.

@@ -182,6 +182,37 @@ impl EventWriter {
         self.record(&e)
     }
 
+    /// Writes `text` (Markdown) under `tag` at `step` for TensorBoard's text plugin:
+    /// `Summary.Value { tag, metadata { plugin_data { plugin_name = "text" } }, tensor {
+    /// dtype = DT_STRING, tensor_shape { dim { size = 1 } }, string_val } }`.
+    pub fn text(&mut self, tag: &str, step: u64, text: &str) -> std::io::Result<()> {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        let mut plugin = Vec::new();
+        field_bytes(1, b"text", &mut plugin);
+        let mut meta = Vec::new();
+        field_bytes(1, &plugin, &mut meta);
+        let mut dim = Vec::new();
+        crate::proto::int_field(1, 1, &mut dim);
+        let mut shape = Vec::new();
+        field_bytes(2, &dim, &mut shape);
+        let mut tensor = Vec::new();
+        crate::proto::int_field(1, 7, &mut tensor); // DT_STRING
+        field_bytes(2, &shape, &mut tensor);
+        field_bytes(8, text.as_bytes(), &mut tensor);
+        let mut v = Vec::new();
+        field_bytes(1, tag.as_bytes(), &mut v);
+        field_bytes(8, &tensor, &mut v);
+        field_bytes(9, &meta, &mut v);
+        let mut summary = Vec::new();
+        field_bytes(1, &v, &mut summary);
+        let e = event(now.as_secs_f64(), step as i64, |e| {
+            field_bytes(5, &summary, e)
+        });
+        self.record(&e)
+    }
+
     /// Flushes buffered records to disk.
     pub fn flush(&mut self) -> std::io::Result<()> {
         self.out.flush()

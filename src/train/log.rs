@@ -130,7 +130,13 @@ pub struct Logger {
 impl Logger {
     /// Opens the run's logs for appending (a new `metrics.csv` gets its header; the TensorBoard
     /// file is always a new one).
-    pub fn open(run_dir: &Path, quiet: bool) -> Result<Logger, InputError> {
+    pub fn open(
+        run_dir: &Path,
+        quiet: bool,
+        cfg: &Config,
+        provenance: &crate::runlog::Provenance,
+        step: u64,
+    ) -> Result<Logger, InputError> {
         let io =
             |e: std::io::Error, what: &Path| InputError::new(format!("{}: {e}", what.display()));
         let csv_path = run_dir.join("metrics.csv");
@@ -144,7 +150,13 @@ impl Logger {
         if new_csv {
             writeln!(csv, "step,{}", names.join(",")).map_err(|e| io(e, &csv_path))?;
         }
-        let tb = EventWriter::create(run_dir).map_err(|e| io(e, run_dir))?;
+        let mut tb = EventWriter::create(run_dir).map_err(|e| io(e, run_dir))?;
+        // The resolved config and where the run came from, as text summaries.
+        let prov = serde_json::to_string_pretty(provenance).expect("json");
+        tb.text("config", step, &format!("```toml\n{}\n```", cfg.to_toml()))
+            .and_then(|_| tb.text("provenance", step, &format!("```json\n{prov}\n```")))
+            .and_then(|_| tb.flush())
+            .map_err(|e| io(e, run_dir))?;
         Ok(Logger {
             csv,
             csv_path,

@@ -257,7 +257,8 @@ impl<'a> Session<'a> {
         let config_path = run_dir.join("config.toml");
         std::fs::write(&config_path, cfg.to_toml())
             .map_err(|e| InputError::new(format!("{}: {e}", config_path.display())))?;
-        let log = Logger::open(&run_dir, opts.quiet)?;
+        let provenance = crate::runlog::Provenance::current(&device_name);
+        let log = Logger::open(&run_dir, opts.quiet, cfg, &provenance, start_step)?;
         crate::interrupt::install();
         log.say(&format!(
             "train: {} | {n} envs | approach {} | run {}",
@@ -443,6 +444,7 @@ impl<'a> Session<'a> {
         RunSummary {
             device: self.device_name.clone(),
             envs: cfg.envs as usize,
+            provenance: Some(crate::runlog::Provenance::current(&self.device_name)),
             steps,
             wall_s: earlier + started.elapsed().as_secs_f64(),
         }

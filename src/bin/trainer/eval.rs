@@ -66,6 +66,10 @@ pub struct EvalOptions {
     /// if there is one, else the CPU reference).
     #[arg(long, default_value = "cpu")]
     pub device: DeviceChoice,
+    /// Override one key of the episodes' config, `key.path=value` (repeatable; keys the policy's
+    /// observation depends on must match its training).
+    #[arg(long)]
+    pub set: Vec<String>,
 }
 
 /// Runs `trainer eval`; returns what goes to stdout.
@@ -153,6 +157,26 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
     }
     if o.five_vehicles {
         cfg.formation = scenario::five_vehicle_formation();
+    }
+    if !o.set.is_empty() {
+        let changed = cfg.with_sets(&o.set)?;
+        if let Some(p) = policy {
+            let dims = |c: &Config| {
+                (0..c.num_vehicles())
+                    .map(|v| shoal::sim::env::obs_dim(c, v))
+                    .collect::<Vec<_>>()
+            };
+            if dims(&changed) != dims(&cfg)
+                || changed.approach != cfg.approach
+                || changed.train.td3.hidden != cfg.train.td3.hidden
+            {
+                return Err(InputError::new(format!(
+                    "--set: changes what the policy in {} observes or how its networks are shaped; set only keys of the episodes",
+                    p.dir.display()
+                )));
+            }
+        }
+        cfg = changed;
     }
     // The conditions are the flags' (and a scenario's), not the training config's: a policy
     // trained with a current is still measured without one unless `--current` is given.

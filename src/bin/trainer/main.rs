@@ -63,6 +63,9 @@ struct TrainArgs {
     /// Observation variant.
     #[arg(long, value_enum)]
     observation: Option<ObservationArg>,
+    /// Override one config key, `key.path=value` (repeatable; recorded in the run's config.toml).
+    #[arg(long)]
+    set: Vec<String>,
 }
 
 #[derive(Subcommand)]
@@ -110,6 +113,9 @@ enum Command {
         /// Worker threads (0 = one per core).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// Override one config key, `key.path=value` (repeatable).
+        #[arg(long)]
+        set: Vec<String>,
         /// Also write the resolved configuration to this file.
         #[arg(long)]
         write_config: Option<PathBuf>,
@@ -277,6 +283,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
             approach,
             observation,
             threads,
+            set,
             write_config,
         } => {
             let overrides = Overrides {
@@ -287,6 +294,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
                     ObservationArg::Paper => ObservationKind::Paper,
                     ObservationArg::Extended => ObservationKind::Extended,
                 }),
+                sets: set,
             };
             if threads > shoal::sim::env::MAX_THREADS {
                 return Err(InputError::new(format!(
@@ -303,6 +311,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
             Ok(())
         }
         Command::Eval(o) => {
+            shoal::eval::show_progress(true);
             print!("{}", eval::eval_command(&o)?);
             Ok(())
         }
@@ -422,6 +431,7 @@ fn train(a: TrainArgs) -> Result<(), InputError> {
             ObservationArg::Paper => ObservationKind::Paper,
             ObservationArg::Extended => ObservationKind::Extended,
         }),
+        sets: a.set.clone(),
     };
     let mut cfg = Config::resolve(file.as_deref(), &overrides)?;
     if let Some(s) = a.steps {
