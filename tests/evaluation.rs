@@ -632,3 +632,27 @@ fn export_writes_onnx_and_torch_layout_actors_with_a_contract_matching_the_obser
     ]);
     assert_input_error(&o, &["--format", "onnx"]);
 }
+
+#[test]
+fn eval_animate_writes_a_gif_per_scenario() {
+    let dir = TempDir::new("eval-animate");
+    let o = trainer(&[
+        "eval",
+        "--baseline",
+        "--scenario",
+        "fig10",
+        "--animate",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let names: Vec<String> = shoal::eval::scenario::named("fig10")
+        .unwrap()
+        .iter()
+        .map(|s| format!("{}_baseline.gif", s.name))
+        .collect();
+    for n in &names {
+        let bytes = std::fs::read(dir.join(n)).unwrap_or_else(|e| panic!("{n}: {e}"));
+        assert_eq!(&bytes[..6], b"GIF89a", "{n}");
+    }
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), names.len());
+}

@@ -558,8 +558,8 @@ impl Canvas for Raster {
     }
 }
 
-/// The figure as PNG bytes (8-bit RGB).
-pub fn png(f: &Figure) -> Vec<u8> {
+/// The figure rasterised: `(width, height, 8-bit RGB pixels row-major)`.
+pub fn rgb(f: &Figure) -> (usize, usize, Vec<u8>) {
     let (w, h, _) = layout(f);
     let (w, h) = (w as usize, h as usize);
     let mut c = Raster {
@@ -569,7 +569,13 @@ pub fn png(f: &Figure) -> Vec<u8> {
         clip: [0.0, 0.0, w as f64, h as f64],
     };
     draw(&mut c, f, w as f64);
-    encode_png(w, h, &c.px)
+    (w, h, c.px)
+}
+
+/// The figure as PNG bytes (8-bit RGB).
+pub fn png(f: &Figure) -> Vec<u8> {
+    let (w, h, px) = rgb(f);
+    encode_png(w, h, &px)
 }
 
 /// PNG file bytes of an 8-bit RGB image.

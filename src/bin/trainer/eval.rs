@@ -56,6 +56,9 @@ pub struct EvalOptions {
     /// Also draw each scenario's figures (PNG and SVG) and write its trace CSV here.
     #[arg(long)]
     pub plots: Option<PathBuf>,
+    /// Also write each scenario's first episode (or the first random one) as an animated GIF here.
+    #[arg(long)]
+    pub animate: Option<PathBuf>,
     /// With --baseline: the episodes' config (default: the shipped policy's).
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -206,7 +209,20 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         Some(p) => Controller::Policy(p, device.clone()),
         None => Controller::Baseline,
     };
-    let record = o.plots.is_some() as usize;
+    let record = (o.plots.is_some() || o.animate.is_some()) as usize;
+    let animate =
+        |tr: &Trace, flown: &Config, files: &mut Vec<PathBuf>| -> Result<(), InputError> {
+            let Some(dir) = &o.animate else {
+                return Ok(());
+            };
+            std::fs::create_dir_all(dir)
+                .map_err(|e| InputError::new(format!("{}: {e}", dir.display())))?;
+            let path = dir.join(format!("{}_{}.gif", tr.scenario, tr.controller));
+            std::fs::write(&path, shoal::report::animate::gif(tr, flown)?)
+                .map_err(|e| InputError::new(format!("{}: cannot write: {e}", path.display())))?;
+            files.push(path);
+            Ok(())
+        };
     let mut all = Vec::new();
     let mut per: Vec<(String, EvalMetrics)> = Vec::new();
     let mut files = Vec::new();
@@ -221,6 +237,9 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         };
         let (recs, traces) = run(&req, &mut ctl)?;
         all.extend(recs);
+        if let Some(tr) = traces.first() {
+            animate(tr, &cfg, &mut files)?;
+        }
         if let (Some(dir), Some(tr)) = (&o.plots, traces.first()) {
             files.extend(write_scenario(
                 dir,
@@ -244,6 +263,9 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         let (recs, traces) = run(&req, &mut ctl)?;
         per.push((s.name.clone(), metrics(&recs, scfg.env.decision_interval)));
         all.extend(recs);
+        if let Some(tr) = traces.first() {
+            animate(tr, &scfg, &mut files)?;
+        }
         if let (Some(dir), Some(tr)) = (&o.plots, traces.first()) {
             let disturbed = s.disturbed(&cfg);
             let nominal: Option<Trace> = if disturbed {
@@ -360,9 +382,9 @@ fn across_seeds(
     opened: &Opened,
 ) -> Result<String, InputError> {
     use shoal::eval::seeds::aggregate;
-    if o.plots.is_some() {
+    if o.plots.is_some() || o.animate.is_some() {
         return Err(InputError::new(
-            "--plots: draws one policy's episodes; give a single --policy",
+            "--plots, --animate: draw one policy's episodes; give a single --policy",
         ));
     }
     let mut per_seed: Vec<EvalMetrics> = Vec::new();
