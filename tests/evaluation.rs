@@ -656,3 +656,71 @@ fn eval_animate_writes_a_gif_per_scenario() {
     }
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), names.len());
 }
+
+/// The HTML replay in a real headless browser (Debian's chromium): the page's script runs, jumps
+/// to the time in the URL and draws it, and a screenshot comes out. Without chromium it prints
+/// SKIPPED and passes, unless `SHOAL_REQUIRE_BROWSER_TESTS=1` (CI installs chromium and sets it).
+#[test]
+fn the_html_replay_draws_in_a_headless_browser() {
+    let chromium = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+        .into_iter()
+        .find(|p| std::path::Path::new(p).exists());
+    let Some(chromium) = chromium else {
+        assert!(
+            std::env::var_os("SHOAL_REQUIRE_BROWSER_TESTS").is_none(),
+            "SHOAL_REQUIRE_BROWSER_TESTS is set but no chromium is installed"
+        );
+        eprintln!("SKIPPED the_html_replay_draws_in_a_headless_browser: no chromium");
+        return;
+    };
+    let dir = TempDir::new("eval-html");
+    let o = trainer(&[
+        "eval",
+        "--baseline",
+        "--scenario",
+        "free_q1",
+        "--animate",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let page = dir.join("free_q1_baseline.html");
+    let url = format!("file://{}#t=20", page.display());
+    let browser = |extra: &[&str]| {
+        let profile = dir.join(format!("profile{}", extra.len()));
+        std::process::Command::new(chromium)
+            .args(["--headless", "--no-sandbox", "--disable-gpu"])
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .args(extra)
+            .arg(&url)
+            .output()
+            .unwrap()
+    };
+    let dom = browser(&["--virtual-time-budget=3000", "--dump-dom"]);
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let status = dom
+        .split("<div id=\"status\">")
+        .nth(1)
+        .and_then(|s| s.split('<').next())
+        .unwrap_or_default();
+    assert!(
+        status.starts_with("drew frame 40 of "),
+        "status: {status:?}"
+    );
+    let shot = dir.join("replay.png");
+    let o = browser(&[
+        "--window-size=700,760",
+        &format!("--screenshot={}", shot.display()),
+    ]);
+    let png = std::fs::read(&shot).unwrap_or_else(|e| {
+        panic!(
+            "no screenshot ({e}): {}",
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(
+        png.len() > 5000,
+        "a blank page is smaller: {} bytes",
+        png.len()
+    );
+}

@@ -15,6 +15,18 @@ pub const MAX_FRAMES: usize = 120;
 /// Length of the heading tick drawn ahead of each vehicle, m.
 const HEADING_M: f64 = 12.0;
 
+/// Follower `v`'s desired slot at sample `k`: its parent's pose plus the desired distance and
+/// angle.
+fn slot(tr: &Trace, cfg: &Config, k: usize, v: usize) -> [f64; 2] {
+    let f = &cfg.formation.followers[v - 1];
+    let lead = tr.veh[k][f.leader as usize];
+    let b = lead[2] as f64 + f.desired_angle() as f64;
+    [
+        lead[0] as f64 + f.distance as f64 * b.cos(),
+        lead[1] as f64 + f.distance as f64 * b.sin(),
+    ]
+}
+
 /// The scene at sample `k` of `tr` under `cfg`.
 fn frame(tr: &Trace, cfg: &Config, k: usize) -> Figure {
     let nveh = tr.veh[k].len();
@@ -68,13 +80,10 @@ fn frame(tr: &Trace, cfg: &Config, k: usize) -> Figure {
             });
         }
         if v > 0 {
-            // The desired slot behind the vehicle it follows.
-            let f = &cfg.formation.followers[v - 1];
-            let lead = tr.veh[k][f.leader as usize];
-            let b = lead[2] as f64 + f.desired_angle() as f64;
+            let [x, y] = slot(tr, cfg, k, v);
             p.markers.push(Marker {
-                x: lead[0] as f64 + f.distance as f64 * b.cos(),
-                y: lead[1] as f64 + f.distance as f64 * b.sin(),
+                x,
+                y,
                 label: format!("s{v}"),
             });
         }
@@ -133,6 +142,102 @@ pub fn gif(tr: &Trace, cfg: &Config) -> Result<Vec<u8>, InputError> {
     }
     Ok(out)
 }
+
+/// The same replay as one self-contained HTML page: the trace as JSON and a canvas that draws it,
+/// with play/pause, a scrub bar and the speed; no network, no library. Opening it with
+/// `#t=SECONDS` shows that moment paused (the browser test uses it).
+pub fn html(tr: &Trace, cfg: &Config) -> String {
+    let n = tr.t.len();
+    let nveh = tr.veh.first().map_or(0, Vec::len);
+    let round = |x: f32| (x * 100.0).round() / 100.0;
+    let scene = serde_json::json!({
+        "scenario": tr.scenario,
+        "controller": tr.controller,
+        "arena": tr.arena,
+        "target": tr.target,
+        "target_radius": cfg.env.target_radius,
+        "obstacles": tr.obstacles,
+        "detection_range": cfg.env.detection_range,
+        "sensing": (0..nveh).map(|v| v == 0 || cfg.approach == Approach::AllSense).collect::<Vec<_>>(),
+        "names": (0..nveh).map(vehicle_name).collect::<Vec<_>>(),
+        "t": tr.t,
+        "pose": tr.veh.iter().map(|s| s.iter().map(|p| [round(p[0]), round(p[1]), (p[2] * 1000.0).round() / 1000.0]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "slots": (0..n).map(|k| (1..nveh).map(|v| slot(tr, cfg, k, v).map(|x| (x * 100.0).round() / 100.0)).collect::<Vec<_>>()).collect::<Vec<_>>(),
+    });
+    HTML_TEMPLATE
+        .replace("{{TITLE}}", &format!("{} ({})", tr.scenario, tr.controller))
+        .replace("{{SCENE}}", &scene.to_string().replace("</", "<\\/"))
+}
+
+/// The replay page; `{{SCENE}}` is the trace as JSON.
+const HTML_TEMPLATE: &str = r##"<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>shoal replay: {{TITLE}}</title>
+<style>
+body { font: 14px system-ui, sans-serif; margin: 12px; color: #222; }
+#bar { display: flex; gap: 10px; align-items: center; margin: 6px 0; }
+#scrub { width: 420px; } canvas { border: 1px solid #ccc; }
+</style></head><body>
+<div><b>shoal replay</b>: {{TITLE}}</div>
+<div id="bar"><button id="play">pause</button><input id="scrub" type="range" min="0" value="0">
+<label>speed <select id="speed"><option>1</option><option>5</option><option selected>10</option><option>30</option></select>×</label>
+<span id="clock"></span></div>
+<canvas id="c" width="640" height="640"></canvas>
+<div id="status"></div>
+<script>
+const S = {{SCENE}};
+const C = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b"];
+const cv = document.getElementById("c"), g = cv.getContext("2d");
+const scrub = document.getElementById("scrub"), playBtn = document.getElementById("play");
+const n = S.t.length; scrub.max = n - 1;
+const m = 20, sc = (cv.width - 2 * m) / S.arena;
+const X = x => m + x * sc, Y = y => cv.height - m - y * sc;
+let k = 0, playing = true, last = null, drawn = 0;
+function circle(x, y, r, fill, stroke, dash) {
+  g.beginPath(); g.setLineDash(dash || []); g.arc(X(x), Y(y), r * sc, 0, 2 * Math.PI);
+  if (fill) { g.fillStyle = fill; g.fill(); }
+  if (stroke) { g.strokeStyle = stroke; g.stroke(); }
+  g.setLineDash([]);
+}
+function draw() {
+  g.clearRect(0, 0, cv.width, cv.height);
+  g.strokeStyle = "#999"; g.setLineDash([6, 4]); g.strokeRect(X(0), Y(S.arena), S.arena * sc, S.arena * sc); g.setLineDash([]);
+  for (const o of S.obstacles) circle(o[0], o[1], o[2], "#999", null);
+  circle(S.target[0], S.target[1], Math.max(S.target_radius, 3), "#d62728", null);
+  const P = S.pose[k];
+  P.forEach((p, v) => {
+    g.strokeStyle = C[v % C.length]; g.lineWidth = 1.5; g.beginPath();
+    for (let j = 0; j <= k; j++) { const q = S.pose[j][v]; j ? g.lineTo(X(q[0]), Y(q[1])) : g.moveTo(X(q[0]), Y(q[1])); }
+    g.stroke();
+    if (S.sensing[v]) circle(p[0], p[1], S.detection_range, null, "rgba(120,120,120,0.6)", [3, 3]);
+    const h = p[2], s = 9;
+    g.fillStyle = C[v % C.length]; g.beginPath();
+    g.moveTo(X(p[0]) + s * Math.cos(h), Y(p[1]) - s * Math.sin(h));
+    g.lineTo(X(p[0]) + s * Math.cos(h + 2.5), Y(p[1]) - s * Math.sin(h + 2.5));
+    g.lineTo(X(p[0]) + s * Math.cos(h - 2.5), Y(p[1]) - s * Math.sin(h - 2.5));
+    g.fill();
+  });
+  S.slots[k].forEach((q, i) => { circle(q[0], q[1], 2.5, null, C[(i + 1) % C.length], [2, 2]); });
+  g.fillStyle = "#222"; g.font = "14px monospace";
+  g.fillText("t = " + S.t[k].toFixed(1) + " s", X(0) + 6, Y(S.arena) + 18);
+  S.names.forEach((nm, v) => { g.fillStyle = C[v % C.length]; g.fillText(nm, X(S.arena) - 40, Y(S.arena) + 18 + 16 * v); });
+  scrub.value = k; document.getElementById("clock").textContent = "t = " + S.t[k].toFixed(1) + " / " + S.t[n - 1].toFixed(1) + " s";
+  drawn++; document.getElementById("status").textContent = "drew frame " + k + " of " + n + " (" + drawn + " drawn)";
+}
+function tick(now) {
+  if (playing && last !== null) {
+    const dt = (now - last) / 1000 * Number(document.getElementById("speed").value);
+    let t = S.t[k] + dt; while (k < n - 1 && S.t[k + 1] <= t) k++;
+    if (k >= n - 1) playing = false, playBtn.textContent = "play";
+  }
+  last = now; draw(); if (playing) requestAnimationFrame(tick);
+}
+playBtn.onclick = () => { if (k >= n - 1) k = 0; playing = !playing; playBtn.textContent = playing ? "pause" : "play"; last = null; if (playing) requestAnimationFrame(tick); };
+scrub.oninput = () => { k = Number(scrub.value); playing = false; playBtn.textContent = "play"; draw(); };
+const at = /#t=([0-9.]+)/.exec(location.hash);
+if (at) { const t = Number(at[1]); while (k < n - 1 && S.t[k + 1] <= t) k++; playing = false; playBtn.textContent = "play"; draw(); }
+else requestAnimationFrame(tick);
+</script></body></html>
+"##;
 
 /// An RGB image as a palette (≤ 256 colours, RGB triples) and one index per pixel; colours past
 /// the 256th go to the nearest one already in the palette (the raster draws few colours).

@@ -221,6 +221,10 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
             std::fs::write(&path, shoal::report::animate::gif(tr, flown)?)
                 .map_err(|e| InputError::new(format!("{}: cannot write: {e}", path.display())))?;
             files.push(path);
+            let page = dir.join(format!("{}_{}.html", tr.scenario, tr.controller));
+            std::fs::write(&page, shoal::report::animate::html(tr, flown))
+                .map_err(|e| InputError::new(format!("{}: cannot write: {e}", page.display())))?;
+            files.push(page);
             Ok(())
         };
     let mut all = Vec::new();
