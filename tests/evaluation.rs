@@ -653,8 +653,17 @@ fn eval_animate_writes_a_gif_per_scenario() {
     for n in &names {
         let bytes = std::fs::read(dir.join(n)).unwrap_or_else(|e| panic!("{n}: {e}"));
         assert_eq!(&bytes[..6], b"GIF89a", "{n}");
+        let page = std::fs::read_to_string(dir.join(n.replace(".gif", ".html"))).unwrap();
+        assert!(
+            page.starts_with("<!doctype html>") && page.contains("const S = {"),
+            "{n}"
+        );
     }
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), names.len());
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        2 * names.len(),
+        "a GIF and a page per scenario"
+    );
 }
 
 /// The HTML replay in a real headless browser (Debian's chromium): the page's script runs, jumps
