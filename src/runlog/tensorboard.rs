@@ -113,6 +113,45 @@ fn event_step(mut data: &[u8]) -> Option<i64> {
     None
 }
 
+/// One hyper-parameter's value for [`EventWriter::hparams`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum HParam {
+    /// A number.
+    Number(f64),
+    /// Text (arrays are written as their TOML text).
+    Text(String),
+    /// A flag.
+    Bool(bool),
+}
+
+/// Every scalar of a TOML table as a hyper-parameter named by its dotted key (arrays as text;
+/// arrays of tables, such as the formation's followers, left out).
+pub fn hparams_of(table: &toml::Table) -> Vec<(String, HParam)> {
+    fn walk(t: &toml::Table, prefix: &str, out: &mut Vec<(String, HParam)>) {
+        for (k, v) in t {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match v {
+                toml::Value::Table(t) => walk(t, &key, out),
+                toml::Value::Integer(i) => out.push((key, HParam::Number(*i as f64))),
+                toml::Value::Float(x) => out.push((key, HParam::Number(*x))),
+                toml::Value::Boolean(b) => out.push((key, HParam::Bool(*b))),
+                toml::Value::String(s) => out.push((key, HParam::Text(s.clone()))),
+                toml::Value::Array(a) if a.iter().all(|x| !x.is_table()) => {
+                    out.push((key, HParam::Text(v.to_string())))
+                }
+                _ => {}
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(table, "", &mut out);
+    out
+}
+
 /// Appends scalar summaries to one `events.out.tfevents.*` file.
 pub struct EventWriter {
     out: BufWriter<File>,
@@ -213,6 +252,53 @@ impl EventWriter {
         self.record(&e)
     }
 
+    /// Writes the run's hyper-parameters for TensorBoard's HParams dashboard: one
+    /// `_hparams_/session_start_info` value whose metadata carries `HParamsPluginData { version = 0,
+    /// session_start_info { hparams = { name → google.protobuf.Value }, start_time_secs } }`.
+    pub fn hparams(&mut self, step: u64, values: &[(String, HParam)]) -> std::io::Result<()> {
+        use crate::proto::int_field;
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        let mut start = Vec::new();
+        for (name, v) in values {
+            let mut value = Vec::new(); // google.protobuf.Value
+            match v {
+                HParam::Number(x) => {
+                    value.push((2 << 3) | 1);
+                    value.extend_from_slice(&x.to_le_bytes());
+                }
+                HParam::Text(s) => field_bytes(3, s.as_bytes(), &mut value),
+                HParam::Bool(b) => int_field(4, *b as i64, &mut value),
+            }
+            let mut entry = Vec::new();
+            field_bytes(1, name.as_bytes(), &mut entry);
+            field_bytes(2, &value, &mut entry);
+            field_bytes(1, &entry, &mut start);
+        }
+        start.push((5 << 3) | 1);
+        start.extend_from_slice(&now.as_secs_f64().to_le_bytes());
+        let mut data = Vec::new();
+        int_field(1, 0, &mut data);
+        field_bytes(3, &start, &mut data);
+        let mut plugin = Vec::new();
+        field_bytes(1, b"hparams", &mut plugin);
+        field_bytes(2, &data, &mut plugin);
+        let mut meta = Vec::new();
+        field_bytes(1, &plugin, &mut meta);
+        let mut v = Vec::new();
+        field_bytes(1, b"_hparams_/session_start_info", &mut v);
+        // The plugin's NULL_TENSOR: DT_FLOAT with one empty dimension.
+        field_bytes(8, &[0x08, 0x01, 0x12, 0x02, 0x12, 0x00], &mut v);
+        field_bytes(9, &meta, &mut v);
+        let mut summary = Vec::new();
+        field_bytes(1, &v, &mut summary);
+        let e = event(now.as_secs_f64(), step as i64, |e| {
+            field_bytes(5, &summary, e)
+        });
+        self.record(&e)
+    }
+
     /// Flushes buffered records to disk.
     pub fn flush(&mut self) -> std::io::Result<()> {
         self.out.flush()
@@ -224,6 +310,53 @@ mod tests {
     //! The framing must be what TensorBoard's reader checks: CRC-32C known answers and a record
     //! that parses back.
     use super::*;
+
+    #[test]
+    fn hyper_parameters_are_every_scalar_of_the_config_by_dotted_key() {
+        let table: toml::Table = crate::config::Config::default().to_toml().parse().unwrap();
+        let h = hparams_of(&table);
+        let get = |k: &str| h.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone());
+        assert_eq!(get("train.td3.actor_lr"), Some(HParam::Number(1e-3)));
+        assert_eq!(get("observation"), Some(HParam::Text("paper".into())));
+        assert_eq!(get("env.collision_ends_episode"), Some(HParam::Bool(true)));
+        assert_eq!(
+            get("train.td3.hidden"),
+            Some(HParam::Text("[400, 300]".into()))
+        );
+        assert!(
+            get("formation.followers").is_none(),
+            "arrays of tables are left out"
+        );
+        let dir = std::env::temp_dir().join(format!("shoal-tb-hp-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        {
+            let mut w = EventWriter::create(&dir).unwrap();
+            w.hparams(0, &h).unwrap();
+            w.flush().unwrap();
+        }
+        let file = std::fs::read_dir(&dir)
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap()
+            .path();
+        let bytes = std::fs::read(&file).unwrap();
+        let recs = records(&bytes);
+        assert_eq!(
+            recs.len(),
+            2,
+            "header and the hparams record, framing intact"
+        );
+        let rec = recs[1].1;
+        for needle in [
+            &b"_hparams_/session_start_info"[..],
+            b"hparams",
+            b"train.td3.actor_lr",
+        ] {
+            assert!(rec.windows(needle.len()).any(|w| w == needle));
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn crc32c_known_answers() {

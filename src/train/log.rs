@@ -155,6 +155,10 @@ impl Logger {
         let prov = serde_json::to_string_pretty(provenance).expect("json");
         tb.text("config", step, &format!("```toml\n{}\n```", cfg.to_toml()))
             .and_then(|_| tb.text("provenance", step, &format!("```json\n{prov}\n```")))
+            .and_then(|_| {
+                let table: toml::Table = cfg.to_toml().parse().expect("a config re-parses");
+                tb.hparams(step, &crate::runlog::tensorboard::hparams_of(&table))
+            })
             .and_then(|_| tb.flush())
             .map_err(|e| io(e, run_dir))?;
         Ok(Logger {
