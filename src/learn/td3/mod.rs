@@ -110,23 +110,48 @@ impl LearnerEngine {
     }
 }
 
-/// A learner's networks and optimisers, per engine.
-enum Engine {
-    /// burn autodiff on the learner's device (any device; the GPU path).
-    Burn(Box<BurnParts>),
-    /// The hand-written CPU update ([`crate::learn::td3::cpu`]); `templates` are burn modules of the
-    /// same shapes on the CPU device, for reading and writing checkpoint files.
-    Cpu {
-        learner: Box<cpu::Learner>,
-        templates: Box<(Mlp, Twin)>,
-    },
+/// What a learner's engine does: [`Td3`] delegates to one, burn's autodiff ([`BurnParts`]) or
+/// the hand-written CPU update ([`CpuParts`]). Both write and read the same checkpoint files.
+trait Engine: Send {
+    /// Which engine it is.
+    fn kind(&self) -> LearnerEngine;
+    /// Deterministic actions for a batch of observations, on `device`.
+    fn act(&self, obs: Tensor<2>, act_dim: usize, device: &Device) -> Tensor<2>;
+    /// The online actor's parameters in visiting order, on the host.
+    fn actor_params(&self) -> Vec<Vec<f32>>;
+    /// The twin critics' parameters (q1's six, then q2's), on the host.
+    fn critic_params(&self) -> Vec<Vec<f32>>;
+    /// Online and target networks set to these parameters.
+    fn set_params(&mut self, a: Vec<Vec<f32>>, c: Vec<Vec<f32>>, dims: (usize, usize));
+    /// One update.
+    fn update(
+        &mut self,
+        cfg: &Td3Config,
+        b: &Batch,
+        updates: u64,
+        key: Key,
+        device: &Device,
+    ) -> UpdateStats;
+    /// Networks, targets and optimiser states into `dir`.
+    fn save(&self, dir: &std::path::Path) -> Result<(), String>;
+    /// What `save` wrote (by either engine).
+    fn load(&mut self, dir: &std::path::Path, dims: (usize, usize)) -> Result<(), String>;
+    /// Whether the actor's and the critics' parameters are finite.
+    fn finite(&self) -> (bool, bool);
+}
+
+/// The hand-written CPU update ([`crate::learn::td3::cpu`]); `templates` are burn modules of the
+/// same shapes on the CPU device, for reading and writing checkpoint files.
+struct CpuParts {
+    learner: Box<cpu::Learner>,
+    templates: Box<(Mlp, Twin)>,
 }
 
 /// One TD3 learner.
 pub struct Td3 {
     /// Hyper-parameters.
     pub cfg: Td3Config,
-    engine: Engine,
+    engine: Box<dyn Engine>,
     /// Critic updates done.
     pub updates: u64,
     device: Device,
@@ -202,15 +227,15 @@ impl Td3 {
             q1: Mlp::new(obs_dim + act_dim, 1, cfg.hidden, &ad),
             q2: Mlp::new(obs_dim + act_dim, 1, cfg.hidden, &ad),
         };
-        let engine = if engine == LearnerEngine::Burn {
-            Engine::Burn(Box::new(BurnParts {
+        let engine: Box<dyn Engine> = if engine == LearnerEngine::Burn {
+            Box::new(BurnParts {
                 actor_target: actor.valid(),
                 critic_target: critic.valid(),
                 actor,
                 critic,
                 actor_opt: AdamConfig::new().init(),
                 critic_opt: AdamConfig::new().init(),
-            }))
+            })
         } else {
             let net = |m: &Mlp, i: usize, o: usize| {
                 cpu::Net::from_params(params_of(m), i, o).expect("an Mlp has six parameters")
@@ -220,10 +245,10 @@ impl Td3 {
                 net(&critic.q1, obs_dim + act_dim, 1),
                 net(&critic.q2, obs_dim + act_dim, 1),
             );
-            Engine::Cpu {
+            Box::new(CpuParts {
                 learner: Box::new(learner),
                 templates: Box::new((actor.valid(), critic.valid())),
-            }
+            })
         };
         Td3 {
             engine,
@@ -237,10 +262,7 @@ impl Td3 {
 
     /// The engine this learner runs.
     pub fn engine(&self) -> LearnerEngine {
-        match self.engine {
-            Engine::Burn(_) => LearnerEngine::Burn,
-            Engine::Cpu { .. } => LearnerEngine::Cpu,
-        }
+        self.engine.kind()
     }
 
     /// Keys this learner's random draws: `(seed, agent)` set apart, the update counter advancing.
@@ -257,34 +279,17 @@ impl Td3 {
 
     /// Deterministic actions `μ(s) ∈ [-1, 1]` for a batch of observations (no autodiff).
     pub fn act(&self, obs: Tensor<2>) -> Tensor<2> {
-        match &self.engine {
-            Engine::Burn(p) => p.actor.valid().forward(obs).tanh(),
-            Engine::Cpu { learner, .. } => {
-                let rows = obs.dims()[0];
-                let x = host(obs);
-                let a = learner.act(&x, rows);
-                Tensor::from_data(TensorData::new(a, [rows, self.dims.1]), &self.device)
-            }
-        }
+        self.engine.act(obs, self.dims.1, &self.device)
     }
 
     /// The online actor's parameters in visiting order (`l1.weight`, `l1.bias`, …), on the host.
     pub fn actor_params(&self) -> Vec<Vec<f32>> {
-        match &self.engine {
-            Engine::Burn(p) => params_of(&p.actor),
-            Engine::Cpu { learner, .. } => learner.actor().p.clone(),
-        }
+        self.engine.actor_params()
     }
 
     /// The twin critics' parameters in visiting order (q1's six, then q2's), on the host.
     pub fn critic_params(&self) -> Vec<Vec<f32>> {
-        match &self.engine {
-            Engine::Burn(p) => params_of(&p.critic),
-            Engine::Cpu { learner, .. } => {
-                let n = learner.nets();
-                n[1].p.iter().chain(&n[2].p).cloned().collect()
-            }
-        }
+        self.engine.critic_params()
     }
 
     /// Sets the online and target networks to `other`'s online networks (same shapes; the
@@ -292,49 +297,15 @@ impl Td3 {
     /// drew from the device generator meanwhile.
     pub fn start_from(&mut self, other: &Td3) {
         let (a, c) = (other.actor_params(), other.critic_params());
-        match &mut self.engine {
-            Engine::Burn(p) => {
-                let (a, c) = (slices(&[&a]), slices(&[&c]));
-                p.actor = with_params(p.actor.clone(), &a);
-                p.critic = with_params(p.critic.clone(), &c);
-                p.actor_target = with_params(p.actor_target.clone(), &a);
-                p.critic_target = with_params(p.critic_target.clone(), &c);
-            }
-            Engine::Cpu { learner, .. } => {
-                let (o, i) = self.dims;
-                let mut c = c;
-                let q2 = c.split_off(6);
-                let net = |p, i, o| cpu::Net::from_params(p, i, o).expect("same shapes");
-                let (actor, q1, q2) = (net(a, o, i), net(c, o + i, 1), net(q2, o + i, 1));
-                learner.set_nets([actor.clone(), q1.clone(), q2.clone(), actor, q1, q2]);
-            }
-        }
+        self.engine.set_params(a, c, self.dims);
     }
 
     /// One critic update, and every `policy_delay`-th time an actor update and a target update.
     pub fn update(&mut self, b: &Batch) -> UpdateStats {
         let key = self.key();
-        let stats = match &mut self.engine {
-            Engine::Burn(p) => p.update(&self.cfg, b, self.updates, key, &self.device),
-            Engine::Cpu { learner, .. } => {
-                let (obs, act, reward) = (
-                    host(b.obs.clone()),
-                    host(b.act.clone()),
-                    host(b.reward.clone()),
-                );
-                let (next_obs, terminated) = (host(b.next_obs.clone()), host(b.terminated.clone()));
-                let demo = b.demo.clone().map(host);
-                let hb = cpu::HostBatch {
-                    obs: &obs,
-                    act: &act,
-                    reward: &reward,
-                    next_obs: &next_obs,
-                    terminated: &terminated,
-                    demo: demo.as_deref(),
-                };
-                learner.update(&hb, &self.cfg, self.updates, key)
-            }
-        };
+        let stats = self
+            .engine
+            .update(&self.cfg, b, self.updates, key, &self.device);
         self.updates += 1;
         stats
     }
@@ -344,130 +315,14 @@ impl Td3 {
     /// record format, `updates`). Both engines write and read the same files.
     pub fn save(&self, dir: &std::path::Path) -> Result<(), String> {
         std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
-        let e = |e: burn::store::RecordError| e.to_string();
-        match &self.engine {
-            Engine::Burn(p) => {
-                p.actor
-                    .clone()
-                    .save_file(dir.join("actor.bpk"))
-                    .map_err(e)?;
-                p.critic
-                    .clone()
-                    .save_file(dir.join("critic.bpk"))
-                    .map_err(e)?;
-                p.actor_target
-                    .clone()
-                    .save_file(dir.join("actor_target.bpk"))
-                    .map_err(e)?;
-                p.critic_target
-                    .clone()
-                    .save_file(dir.join("critic_target.bpk"))
-                    .map_err(e)?;
-                p.actor_opt
-                    .to_record()
-                    .save(dir.join("actor_opt.bpk"))
-                    .map_err(e)?;
-                p.critic_opt
-                    .to_record()
-                    .save(dir.join("critic_opt.bpk"))
-                    .map_err(e)?;
-            }
-            Engine::Cpu { learner, templates } => {
-                let (a, c) = (&templates.0, &templates.1);
-                let [na, q1, q2, nat, q1t, q2t] = learner.nets();
-                let [aa, a1, a2] = learner.adams();
-                let save = |m: Result<(), burn::store::RecordError>| m.map_err(e);
-                save(with_params(a.clone(), &slices(&[&na.p])).save_file(dir.join("actor.bpk")))?;
-                save(
-                    with_params(c.clone(), &slices(&[&q1.p, &q2.p]))
-                        .save_file(dir.join("critic.bpk")),
-                )?;
-                save(
-                    with_params(a.clone(), &slices(&[&nat.p]))
-                        .save_file(dir.join("actor_target.bpk")),
-                )?;
-                save(
-                    with_params(c.clone(), &slices(&[&q1t.p, &q2t.p]))
-                        .save_file(dir.join("critic_target.bpk")),
-                )?;
-                let (pa, pq1, pq2) = (
-                    param_paths("", 6),
-                    param_paths("q1.", 6),
-                    param_paths("q2.", 6),
-                );
-                save_adam(&dir.join("actor_opt.bpk"), a, &[(aa, &pa)])?;
-                save_adam(&dir.join("critic_opt.bpk"), c, &[(a1, &pq1), (a2, &pq2)])?;
-            }
-        }
+        self.engine.save(dir)?;
         std::fs::write(dir.join("updates"), self.updates.to_string()).map_err(|e| e.to_string())
     }
 
     /// Loads what [`Td3::save`] wrote, by either engine (the learner must have been built with the
     /// same shapes).
     pub fn load(&mut self, dir: &std::path::Path) -> Result<(), String> {
-        let e = |what: &str, err: burn::store::RecordError| {
-            format!("{}: {err}", dir.join(what).display())
-        };
-        match &mut self.engine {
-            Engine::Burn(p) => {
-                p.actor = p
-                    .actor
-                    .clone()
-                    .try_load_file(dir.join("actor.bpk"))
-                    .map_err(|x| e("actor.bpk", x))?;
-                p.critic = p
-                    .critic
-                    .clone()
-                    .try_load_file(dir.join("critic.bpk"))
-                    .map_err(|x| e("critic.bpk", x))?;
-                p.actor_target = p
-                    .actor_target
-                    .clone()
-                    .try_load_file(dir.join("actor_target.bpk"))
-                    .map_err(|x| e("actor_target.bpk", x))?;
-                p.critic_target = p
-                    .critic_target
-                    .clone()
-                    .try_load_file(dir.join("critic_target.bpk"))
-                    .map_err(|x| e("critic_target.bpk", x))?;
-                let rec = burn::optim::OptimizerRecord::load(dir.join("actor_opt.bpk"))
-                    .map_err(|x| e("actor_opt.bpk", x))?;
-                p.actor_opt = p.actor_opt.clone().load_record(rec);
-                let rec = burn::optim::OptimizerRecord::load(dir.join("critic_opt.bpk"))
-                    .map_err(|x| e("critic_opt.bpk", x))?;
-                p.critic_opt = p.critic_opt.clone().load_record(rec);
-            }
-            Engine::Cpu { learner, templates } => {
-                let (a, c) = (&templates.0, &templates.1);
-                let (o, i) = self.dims;
-                let load_a = |f: &str| -> Result<cpu::Net, String> {
-                    let m = a.clone().try_load_file(dir.join(f)).map_err(|x| e(f, x))?;
-                    cpu::Net::from_params(params_of(&m), o, i).ok_or_else(|| {
-                        format!("{}: not an actor of this shape", dir.join(f).display())
-                    })
-                };
-                let load_c = |f: &str| -> Result<(cpu::Net, cpu::Net), String> {
-                    let m = c.clone().try_load_file(dir.join(f)).map_err(|x| e(f, x))?;
-                    let mut p = params_of(&m);
-                    let q2 = p.split_off(6);
-                    let bad =
-                        || format!("{}: not twin critics of this shape", dir.join(f).display());
-                    Ok((
-                        cpu::Net::from_params(p, o + i, 1).ok_or_else(bad)?,
-                        cpu::Net::from_params(q2, o + i, 1).ok_or_else(bad)?,
-                    ))
-                };
-                let actor = load_a("actor.bpk")?;
-                let (q1, q2) = load_c("critic.bpk")?;
-                let actor_t = load_a("actor_target.bpk")?;
-                let (q1t, q2t) = load_c("critic_target.bpk")?;
-                let am = load_adam(&dir.join("actor_opt.bpk"), &param_paths("", 6), &actor)?;
-                let c1 = load_adam(&dir.join("critic_opt.bpk"), &param_paths("q1.", 6), &q1)?;
-                let c2 = load_adam(&dir.join("critic_opt.bpk"), &param_paths("q2.", 6), &q2)?;
-                learner.set_nets([actor, q1, q2, actor_t, q1t, q2t]);
-                learner.set_adams([am, c1, c2]);
-            }
-        }
+        self.engine.load(dir, self.dims)?;
         let u = std::fs::read_to_string(dir.join("updates"))
             .map_err(|x| format!("{}: {x}", dir.join("updates").display()))?;
         self.updates = u
@@ -485,19 +340,7 @@ impl Td3 {
     /// The checkpoint file (`actor.bpk`, `critic.bpk`) of the first network with a non-finite
     /// parameter, if any.
     pub fn non_finite_file(&self) -> Option<&'static str> {
-        let (actor, critic) = match &self.engine {
-            Engine::Burn(p) => {
-                let mut a = Finite(true);
-                p.actor.visit(&mut a);
-                let mut c = Finite(true);
-                p.critic.visit(&mut c);
-                (a.0, c.0)
-            }
-            Engine::Cpu { learner, .. } => {
-                let n = learner.nets();
-                (n[0].is_finite(), n[1].is_finite() && n[2].is_finite())
-            }
-        };
+        let (actor, critic) = self.engine.finite();
         if !actor {
             Some("actor.bpk")
         } else if !critic {
@@ -627,7 +470,7 @@ fn load_adam(
 }
 
 impl BurnParts {
-    fn update(
+    fn train_step(
         &mut self,
         cfg: &Td3Config,
         b: &Batch,
@@ -739,4 +582,233 @@ pub fn soft_update<M: Module>(target: M, online: &M, tau: f32) -> M {
     let mut c = Collect(HashMap::new());
     online.visit(&mut c);
     target.map(&mut Polyak { online: c.0, tau })
+}
+
+impl Engine for BurnParts {
+    fn kind(&self) -> LearnerEngine {
+        LearnerEngine::Burn
+    }
+
+    fn act(&self, obs: Tensor<2>, _act_dim: usize, _device: &Device) -> Tensor<2> {
+        self.actor.valid().forward(obs).tanh()
+    }
+
+    fn actor_params(&self) -> Vec<Vec<f32>> {
+        params_of(&self.actor)
+    }
+
+    fn critic_params(&self) -> Vec<Vec<f32>> {
+        params_of(&self.critic)
+    }
+
+    fn set_params(&mut self, a: Vec<Vec<f32>>, c: Vec<Vec<f32>>, _dims: (usize, usize)) {
+        let (a, c) = (slices(&[&a]), slices(&[&c]));
+        self.actor = with_params(self.actor.clone(), &a);
+        self.critic = with_params(self.critic.clone(), &c);
+        self.actor_target = with_params(self.actor_target.clone(), &a);
+        self.critic_target = with_params(self.critic_target.clone(), &c);
+    }
+
+    fn update(
+        &mut self,
+        cfg: &Td3Config,
+        b: &Batch,
+        updates: u64,
+        key: Key,
+        device: &Device,
+    ) -> UpdateStats {
+        self.train_step(cfg, b, updates, key, device)
+    }
+
+    fn save(&self, dir: &std::path::Path) -> Result<(), String> {
+        let e = |e: burn::store::RecordError| e.to_string();
+        let p = self;
+        p.actor
+            .clone()
+            .save_file(dir.join("actor.bpk"))
+            .map_err(e)?;
+        p.critic
+            .clone()
+            .save_file(dir.join("critic.bpk"))
+            .map_err(e)?;
+        p.actor_target
+            .clone()
+            .save_file(dir.join("actor_target.bpk"))
+            .map_err(e)?;
+        p.critic_target
+            .clone()
+            .save_file(dir.join("critic_target.bpk"))
+            .map_err(e)?;
+        p.actor_opt
+            .to_record()
+            .save(dir.join("actor_opt.bpk"))
+            .map_err(e)?;
+        p.critic_opt
+            .to_record()
+            .save(dir.join("critic_opt.bpk"))
+            .map_err(e)?;
+        Ok(())
+    }
+
+    fn load(&mut self, dir: &std::path::Path, _dims: (usize, usize)) -> Result<(), String> {
+        let e = |what: &str, err: burn::store::RecordError| {
+            format!("{}: {err}", dir.join(what).display())
+        };
+        let p = self;
+        p.actor = p
+            .actor
+            .clone()
+            .try_load_file(dir.join("actor.bpk"))
+            .map_err(|x| e("actor.bpk", x))?;
+        p.critic = p
+            .critic
+            .clone()
+            .try_load_file(dir.join("critic.bpk"))
+            .map_err(|x| e("critic.bpk", x))?;
+        p.actor_target = p
+            .actor_target
+            .clone()
+            .try_load_file(dir.join("actor_target.bpk"))
+            .map_err(|x| e("actor_target.bpk", x))?;
+        p.critic_target = p
+            .critic_target
+            .clone()
+            .try_load_file(dir.join("critic_target.bpk"))
+            .map_err(|x| e("critic_target.bpk", x))?;
+        let rec = burn::optim::OptimizerRecord::load(dir.join("actor_opt.bpk"))
+            .map_err(|x| e("actor_opt.bpk", x))?;
+        p.actor_opt = p.actor_opt.clone().load_record(rec);
+        let rec = burn::optim::OptimizerRecord::load(dir.join("critic_opt.bpk"))
+            .map_err(|x| e("critic_opt.bpk", x))?;
+        p.critic_opt = p.critic_opt.clone().load_record(rec);
+        Ok(())
+    }
+
+    fn finite(&self) -> (bool, bool) {
+        let mut a = Finite(true);
+        self.actor.visit(&mut a);
+        let mut c = Finite(true);
+        self.critic.visit(&mut c);
+        (a.0, c.0)
+    }
+}
+
+impl Engine for CpuParts {
+    fn kind(&self) -> LearnerEngine {
+        LearnerEngine::Cpu
+    }
+
+    fn act(&self, obs: Tensor<2>, act_dim: usize, device: &Device) -> Tensor<2> {
+        let rows = obs.dims()[0];
+        let x = host(obs);
+        let a = self.learner.act(&x, rows);
+        Tensor::from_data(TensorData::new(a, [rows, act_dim]), device)
+    }
+
+    fn actor_params(&self) -> Vec<Vec<f32>> {
+        self.learner.actor().p.clone()
+    }
+
+    fn critic_params(&self) -> Vec<Vec<f32>> {
+        let n = self.learner.nets();
+        n[1].p.iter().chain(&n[2].p).cloned().collect()
+    }
+
+    fn set_params(&mut self, a: Vec<Vec<f32>>, c: Vec<Vec<f32>>, (o, i): (usize, usize)) {
+        let mut c = c;
+        let q2 = c.split_off(6);
+        let net = |p, i, o| cpu::Net::from_params(p, i, o).expect("same shapes");
+        let (actor, q1, q2) = (net(a, o, i), net(c, o + i, 1), net(q2, o + i, 1));
+        self.learner
+            .set_nets([actor.clone(), q1.clone(), q2.clone(), actor, q1, q2]);
+    }
+
+    fn update(
+        &mut self,
+        cfg: &Td3Config,
+        b: &Batch,
+        updates: u64,
+        key: Key,
+        _device: &Device,
+    ) -> UpdateStats {
+        let (obs, act, reward) = (
+            host(b.obs.clone()),
+            host(b.act.clone()),
+            host(b.reward.clone()),
+        );
+        let (next_obs, terminated) = (host(b.next_obs.clone()), host(b.terminated.clone()));
+        let demo = b.demo.clone().map(host);
+        let hb = cpu::HostBatch {
+            obs: &obs,
+            act: &act,
+            reward: &reward,
+            next_obs: &next_obs,
+            terminated: &terminated,
+            demo: demo.as_deref(),
+        };
+        self.learner.update(&hb, cfg, updates, key)
+    }
+
+    fn save(&self, dir: &std::path::Path) -> Result<(), String> {
+        let e = |e: burn::store::RecordError| e.to_string();
+        let (learner, templates) = (&self.learner, &self.templates);
+        let (a, c) = (&templates.0, &templates.1);
+        let [na, q1, q2, nat, q1t, q2t] = learner.nets();
+        let [aa, a1, a2] = learner.adams();
+        let save = |m: Result<(), burn::store::RecordError>| m.map_err(e);
+        save(with_params(a.clone(), &slices(&[&na.p])).save_file(dir.join("actor.bpk")))?;
+        save(with_params(c.clone(), &slices(&[&q1.p, &q2.p])).save_file(dir.join("critic.bpk")))?;
+        save(with_params(a.clone(), &slices(&[&nat.p])).save_file(dir.join("actor_target.bpk")))?;
+        save(
+            with_params(c.clone(), &slices(&[&q1t.p, &q2t.p]))
+                .save_file(dir.join("critic_target.bpk")),
+        )?;
+        let (pa, pq1, pq2) = (
+            param_paths("", 6),
+            param_paths("q1.", 6),
+            param_paths("q2.", 6),
+        );
+        save_adam(&dir.join("actor_opt.bpk"), a, &[(aa, &pa)])?;
+        save_adam(&dir.join("critic_opt.bpk"), c, &[(a1, &pq1), (a2, &pq2)])?;
+        Ok(())
+    }
+
+    fn load(&mut self, dir: &std::path::Path, dims: (usize, usize)) -> Result<(), String> {
+        let e = |what: &str, err: burn::store::RecordError| {
+            format!("{}: {err}", dir.join(what).display())
+        };
+        let (learner, templates) = (&mut self.learner, &self.templates);
+        let (a, c) = (&templates.0, &templates.1);
+        let (o, i) = dims;
+        let load_a = |f: &str| -> Result<cpu::Net, String> {
+            let m = a.clone().try_load_file(dir.join(f)).map_err(|x| e(f, x))?;
+            cpu::Net::from_params(params_of(&m), o, i)
+                .ok_or_else(|| format!("{}: not an actor of this shape", dir.join(f).display()))
+        };
+        let load_c = |f: &str| -> Result<(cpu::Net, cpu::Net), String> {
+            let m = c.clone().try_load_file(dir.join(f)).map_err(|x| e(f, x))?;
+            let mut p = params_of(&m);
+            let q2 = p.split_off(6);
+            let bad = || format!("{}: not twin critics of this shape", dir.join(f).display());
+            Ok((
+                cpu::Net::from_params(p, o + i, 1).ok_or_else(bad)?,
+                cpu::Net::from_params(q2, o + i, 1).ok_or_else(bad)?,
+            ))
+        };
+        let actor = load_a("actor.bpk")?;
+        let (q1, q2) = load_c("critic.bpk")?;
+        let actor_t = load_a("actor_target.bpk")?;
+        let (q1t, q2t) = load_c("critic_target.bpk")?;
+        let am = load_adam(&dir.join("actor_opt.bpk"), &param_paths("", 6), &actor)?;
+        let c1 = load_adam(&dir.join("critic_opt.bpk"), &param_paths("q1.", 6), &q1)?;
+        let c2 = load_adam(&dir.join("critic_opt.bpk"), &param_paths("q2.", 6), &q2)?;
+        learner.set_nets([actor, q1, q2, actor_t, q1t, q2t]);
+        learner.set_adams([am, c1, c2]);
+        Ok(())
+    }
+
+    fn finite(&self) -> (bool, bool) {
+        let n = self.learner.nets();
+        (n[0].is_finite(), n[1].is_finite() && n[2].is_finite())
+    }
 }
