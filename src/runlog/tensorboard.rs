@@ -311,6 +311,27 @@ mod tests {
     //! that parses back.
     use super::*;
 
+    /// The bytes of a fresh event file after `f` wrote to it.
+    fn written(tag: &str, f: impl FnOnce(&mut EventWriter)) -> Vec<u8> {
+        let dir = std::env::temp_dir().join(format!("shoal-tb-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        {
+            let mut w = EventWriter::create(&dir).unwrap();
+            f(&mut w);
+            w.flush().unwrap();
+        }
+        let file = std::fs::read_dir(&dir)
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap()
+            .path();
+        let bytes = std::fs::read(file).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        bytes
+    }
+
     #[test]
     fn hyper_parameters_are_every_scalar_of_the_config_by_dotted_key() {
         let table: toml::Table = crate::config::Config::default().to_toml().parse().unwrap();
@@ -327,20 +348,7 @@ mod tests {
             get("formation.followers").is_none(),
             "arrays of tables are left out"
         );
-        let dir = std::env::temp_dir().join(format!("shoal-tb-hp-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        {
-            let mut w = EventWriter::create(&dir).unwrap();
-            w.hparams(0, &h).unwrap();
-            w.flush().unwrap();
-        }
-        let file = std::fs::read_dir(&dir)
-            .unwrap()
-            .next()
-            .unwrap()
-            .unwrap()
-            .path();
-        let bytes = std::fs::read(&file).unwrap();
+        let bytes = written("hp", |w| w.hparams(0, &h).unwrap());
         let recs = records(&bytes);
         assert_eq!(
             recs.len(),
@@ -355,7 +363,6 @@ mod tests {
         ] {
             assert!(rec.windows(needle.len()).any(|w| w == needle));
         }
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
@@ -369,20 +376,9 @@ mod tests {
 
     #[test]
     fn records_frame_and_checksum_their_payload() {
-        let dir = std::env::temp_dir().join(format!("shoal-tb-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        {
-            let mut w = EventWriter::create(&dir).unwrap();
-            w.scalar("charts/episodic_return/leader", 7, -1.5).unwrap();
-            w.flush().unwrap();
-        }
-        let file = std::fs::read_dir(&dir)
-            .unwrap()
-            .next()
-            .unwrap()
-            .unwrap()
-            .path();
-        let bytes = std::fs::read(&file).unwrap();
+        let bytes = written("scalar", |w| {
+            w.scalar("charts/episodic_return/leader", 7, -1.5).unwrap()
+        });
         let mut at = 0;
         let mut records = 0;
         while at < bytes.len() {
@@ -412,6 +408,5 @@ mod tests {
         assert_eq!(parsed.iter().map(|r| r.1.len()).sum::<usize>(), bytes.len());
         // A torn last record (a killed writer) is left out, the whole ones kept.
         assert_eq!(super::records(&bytes[..bytes.len() - 3]).len(), 1);
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -621,32 +621,19 @@ impl Engine for BurnParts {
     }
 
     fn save(&self, dir: &std::path::Path) -> Result<(), String> {
-        let e = |e: burn::store::RecordError| e.to_string();
-        let p = self;
-        p.actor
+        let ok = |r: Result<(), burn::store::RecordError>| r.map_err(|e| e.to_string());
+        ok(self.actor.clone().save_file(dir.join("actor.bpk")))?;
+        ok(self.critic.clone().save_file(dir.join("critic.bpk")))?;
+        ok(self
+            .actor_target
             .clone()
-            .save_file(dir.join("actor.bpk"))
-            .map_err(e)?;
-        p.critic
+            .save_file(dir.join("actor_target.bpk")))?;
+        ok(self
+            .critic_target
             .clone()
-            .save_file(dir.join("critic.bpk"))
-            .map_err(e)?;
-        p.actor_target
-            .clone()
-            .save_file(dir.join("actor_target.bpk"))
-            .map_err(e)?;
-        p.critic_target
-            .clone()
-            .save_file(dir.join("critic_target.bpk"))
-            .map_err(e)?;
-        p.actor_opt
-            .to_record()
-            .save(dir.join("actor_opt.bpk"))
-            .map_err(e)?;
-        p.critic_opt
-            .to_record()
-            .save(dir.join("critic_opt.bpk"))
-            .map_err(e)?;
+            .save_file(dir.join("critic_target.bpk")))?;
+        ok(self.actor_opt.to_record().save(dir.join("actor_opt.bpk")))?;
+        ok(self.critic_opt.to_record().save(dir.join("critic_opt.bpk")))?;
         Ok(())
     }
 
