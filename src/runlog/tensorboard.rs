@@ -206,28 +206,17 @@ impl EventWriter {
 
     /// Writes `tag = value` at `step`: `Summary { value = 1: Value { tag = 1, simple_value = 2 } }`.
     pub fn scalar(&mut self, tag: &str, step: u64, value: f32) -> std::io::Result<()> {
-        let now = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap_or_default();
         let mut v = Vec::new();
         field_bytes(1, tag.as_bytes(), &mut v);
         v.push((2 << 3) | 5);
         v.extend_from_slice(&value.to_le_bytes());
-        let mut summary = Vec::new();
-        field_bytes(1, &v, &mut summary);
-        let e = event(now.as_secs_f64(), step as i64, |e| {
-            field_bytes(5, &summary, e)
-        });
-        self.record(&e)
+        self.value(step, &v)
     }
 
     /// Writes `text` (Markdown) under `tag` at `step` for TensorBoard's text plugin:
     /// `Summary.Value { tag, metadata { plugin_data { plugin_name = "text" } }, tensor {
     /// dtype = DT_STRING, tensor_shape { dim { size = 1 } }, string_val } }`.
     pub fn text(&mut self, tag: &str, step: u64, text: &str) -> std::io::Result<()> {
-        let now = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap_or_default();
         let mut plugin = Vec::new();
         field_bytes(1, b"text", &mut plugin);
         let mut meta = Vec::new();
@@ -244,12 +233,7 @@ impl EventWriter {
         field_bytes(1, tag.as_bytes(), &mut v);
         field_bytes(8, &tensor, &mut v);
         field_bytes(9, &meta, &mut v);
-        let mut summary = Vec::new();
-        field_bytes(1, &v, &mut summary);
-        let e = event(now.as_secs_f64(), step as i64, |e| {
-            field_bytes(5, &summary, e)
-        });
-        self.record(&e)
+        self.value(step, &v)
     }
 
     /// Writes the run's hyper-parameters for TensorBoard's HParams dashboard: one
@@ -291,8 +275,16 @@ impl EventWriter {
         // The plugin's NULL_TENSOR: DT_FLOAT with one empty dimension.
         field_bytes(8, &[0x08, 0x01, 0x12, 0x02, 0x12, 0x00], &mut v);
         field_bytes(9, &meta, &mut v);
+        self.value(step, &v)
+    }
+
+    /// Writes one encoded `Summary.Value` as an event at `step`.
+    fn value(&mut self, step: u64, value: &[u8]) -> std::io::Result<()> {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
         let mut summary = Vec::new();
-        field_bytes(1, &v, &mut summary);
+        field_bytes(1, value, &mut summary);
         let e = event(now.as_secs_f64(), step as i64, |e| {
             field_bytes(5, &summary, e)
         });

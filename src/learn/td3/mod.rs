@@ -584,6 +584,12 @@ pub fn soft_update<M: Module>(target: M, online: &M, tau: f32) -> M {
     target.map(&mut Polyak { online: c.0, tau })
 }
 
+/// `m` with the parameters of `dir/file` (a burnpack file of the same module); errors name the file.
+fn load_module<M: Module>(m: M, dir: &std::path::Path, file: &str) -> Result<M, String> {
+    m.try_load_file(dir.join(file))
+        .map_err(|e| format!("{}: {e}", dir.join(file).display()))
+}
+
 impl Engine for BurnParts {
     fn kind(&self) -> LearnerEngine {
         LearnerEngine::Burn
@@ -642,26 +648,10 @@ impl Engine for BurnParts {
             format!("{}: {err}", dir.join(what).display())
         };
         let p = self;
-        p.actor = p
-            .actor
-            .clone()
-            .try_load_file(dir.join("actor.bpk"))
-            .map_err(|x| e("actor.bpk", x))?;
-        p.critic = p
-            .critic
-            .clone()
-            .try_load_file(dir.join("critic.bpk"))
-            .map_err(|x| e("critic.bpk", x))?;
-        p.actor_target = p
-            .actor_target
-            .clone()
-            .try_load_file(dir.join("actor_target.bpk"))
-            .map_err(|x| e("actor_target.bpk", x))?;
-        p.critic_target = p
-            .critic_target
-            .clone()
-            .try_load_file(dir.join("critic_target.bpk"))
-            .map_err(|x| e("critic_target.bpk", x))?;
+        p.actor = load_module(p.actor.clone(), dir, "actor.bpk")?;
+        p.critic = load_module(p.critic.clone(), dir, "critic.bpk")?;
+        p.actor_target = load_module(p.actor_target.clone(), dir, "actor_target.bpk")?;
+        p.critic_target = load_module(p.critic_target.clone(), dir, "critic_target.bpk")?;
         let rec = burn::optim::OptimizerRecord::load(dir.join("actor_opt.bpk"))
             .map_err(|x| e("actor_opt.bpk", x))?;
         p.actor_opt = p.actor_opt.clone().load_record(rec);
