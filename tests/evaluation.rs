@@ -631,6 +631,21 @@ fn export_writes_onnx_and_torch_layout_actors_with_a_contract_matching_the_obser
         "tflite",
     ]);
     assert_input_error(&o, &["--format", "onnx"]);
+    // A bad --parity is refused before anything is written.
+    let untouched = dir.join("untouched");
+    let o = trainer(&[
+        "export",
+        "--run",
+        policy.to_str().unwrap(),
+        "--out",
+        untouched.to_str().unwrap(),
+        "--format",
+        "onnx",
+        "--parity",
+        "0",
+    ]);
+    assert_input_error(&o, &["--parity", "[1, 1000000]"]);
+    assert!(!untouched.exists(), "nothing written");
 }
 
 #[test]

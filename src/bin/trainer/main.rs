@@ -323,6 +323,11 @@ fn run(cli: Cli) -> Result<(), InputError> {
             parity,
         } => {
             use shoal::learn::deploy::{self, Format};
+            if let Some(n) = parity.filter(|n| !(1..=1_000_000).contains(n)) {
+                return Err(InputError::new(format!(
+                    "--parity: must be in [1, 1000000] (got {n})"
+                )));
+            }
             let dev = burn::tensor::Device::flex();
             let mut p = shoal::learn::policy::load_as(&run, &dev, "--run")?;
             if let Some(d) = trained_on {
@@ -337,11 +342,6 @@ fn run(cli: Cli) -> Result<(), InputError> {
                 }
             }
             if let Some(n) = parity {
-                if !(1..=1_000_000).contains(&n) {
-                    return Err(InputError::new(format!(
-                        "--parity: must be in [1, 1000000] (got {n})"
-                    )));
-                }
                 let dir = out.join("parity");
                 let io = |e: std::io::Error| InputError::new(format!("{}: {e}", dir.display()));
                 std::fs::create_dir_all(&dir).map_err(io)?;
