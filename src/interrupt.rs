@@ -24,11 +24,6 @@ pub fn install() {
     });
 }
 
-/// Records a press as the handler does (a test's stand-in for Ctrl-C).
-pub fn request() {
-    PENDING.store(true, Ordering::SeqCst);
-}
-
 /// Whether a press is pending (not yet taken).
 pub fn pending() -> bool {
     PENDING.load(Ordering::SeqCst)

@@ -3,10 +3,10 @@
 //! training loop steps it with action tensors on the learner's device and gets a typed
 //! [`Transition`]; the evaluation steps it with host actions and reads rows and outputs back.
 
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor};
 
 use crate::error::InputError;
-use crate::gpu::launch::host;
+use crate::gpu::launch::{host, to_device};
 use crate::gpu::wgsl_env::WgslEnv;
 use crate::sim::env::{BatchedEnv, EnvParams, RowState, StepOutput, event};
 use crate::sim::reward::NUM_TERMS;
@@ -61,10 +61,6 @@ pub struct Transition {
     /// The WGSL environment's `done` flags on the device (its exploration noise restarts from
     /// them without a host copy); `None` on the CPU.
     pub device_done: Option<Tensor<1>>,
-}
-
-fn tensor2(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
-    Tensor::<2>::from_data(TensorData::new(data, [rows, cols]), device)
 }
 
 impl VecEnv {
@@ -133,7 +129,7 @@ impl VecEnv {
     pub fn obs(&self, device: &Device) -> Tensor<2> {
         let p = self.params();
         match self {
-            VecEnv::Cpu(e) => tensor2(e.output().obs.clone(), e.len(), p.obs_row, device),
+            VecEnv::Cpu(e) => to_device(e.output().obs.clone(), e.len(), p.obs_row, device),
             VecEnv::Wgsl(e, _) => e.output().obs.clone().reshape([e.len(), p.obs_row]),
         }
     }
@@ -166,10 +162,10 @@ impl VecEnv {
                 let o = e.step(&host(actions));
                 check_finite(&p, o)?;
                 (
-                    tensor2(o.obs.clone(), n, p.obs_row, device),
-                    tensor2(o.final_obs.clone(), n, p.obs_row, device),
-                    tensor2(o.reward.clone(), n, nveh, device),
-                    tensor2(o.terms.clone(), n, nveh * NUM_TERMS, device),
+                    to_device(o.obs.clone(), n, p.obs_row, device),
+                    to_device(o.final_obs.clone(), n, p.obs_row, device),
+                    to_device(o.reward.clone(), n, nveh, device),
+                    to_device(o.terms.clone(), n, nveh * NUM_TERMS, device),
                     (
                         o.terminated.clone(),
                         o.truncated.clone(),
@@ -225,7 +221,7 @@ impl VecEnv {
             obs,
             final_obs,
             reward,
-            terminated: tensor2(term, n, 1, device),
+            terminated: to_device(term, n, 1, device),
             terms_sum: terms.sum_dim(0).reshape([nveh * NUM_TERMS]),
             ended,
             ends,

@@ -22,7 +22,7 @@ pub mod baseline;
 pub mod scenario;
 pub mod seeds;
 
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::Device;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
@@ -31,7 +31,7 @@ use crate::config::{ROLES, role_of};
 use crate::error::InputError;
 use crate::eval::baseline::Baseline;
 use crate::eval::scenario::Scenario;
-use crate::gpu::launch::host;
+use crate::gpu::launch::{host, to_device};
 use crate::gpu::wgsl_env::WgslEnv;
 use crate::learn::policy::Policy;
 use crate::learn::roles::act_roles;
@@ -308,12 +308,7 @@ fn actions(
     baseline: &mut Baseline,
 ) -> Vec<f32> {
     let n = env.rows().len();
-    let tensor = |dev: &Device| {
-        Tensor::<2>::from_data(
-            TensorData::new(env.output().obs.clone(), [n, p.obs_row]),
-            dev,
-        )
-    };
+    let tensor = |dev: &Device| to_device(env.output().obs.clone(), n, p.obs_row, dev);
     match ctl {
         Controller::Td3(agents, dev) => {
             host(act_roles(&|r, x| agents[r].act(x), cfg, p, &tensor(dev)))

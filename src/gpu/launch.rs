@@ -59,6 +59,16 @@ pub(crate) fn launch(kernel: Kernel, wg: u32, threads: usize, buffers: &[&CubeTe
     );
 }
 
+/// Host values (row-major) as a `rows × cols` tensor on `device`: the way back of [`host`].
+pub fn to_device(
+    data: Vec<f32>,
+    rows: usize,
+    cols: usize,
+    device: &burn::tensor::Device,
+) -> Tensor<2> {
+    Tensor::<2>::from_data(burn::tensor::TensorData::new(data, [rows, cols]), device)
+}
+
 /// A tensor of any rank read back to the host as `f32` values, row-major (blocks until the
 /// device has computed it).
 pub fn host<const D: usize>(t: Tensor<D>) -> Vec<f32> {

@@ -9,12 +9,12 @@
 
 use std::path::{Path, PathBuf};
 
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::Device;
 use serde_json::{Value, json};
 
 use crate::config::{Approach, Config, ObservationKind, ROLES, Side, role_of};
 use crate::error::InputError;
-use crate::gpu::launch::host;
+use crate::gpu::launch::{host, to_device};
 use crate::learn::policy::Policy;
 use crate::proto::{bytes_field, int_field};
 use crate::sim::vehicle::ActuatorLimits;
@@ -486,10 +486,7 @@ pub fn record(
             let x: Vec<f32> = (0..rows)
                 .flat_map(|i| obs[i * p.obs_row + p.obs_offset[v]..][..d].to_vec())
                 .collect();
-            let a = host(policy.act(
-                r,
-                Tensor::<2>::from_data(TensorData::new(x.clone(), [rows, d]), device),
-            ));
+            let a = host(policy.act(r, to_device(x.clone(), rows, d, device)));
             for i in 0..rows {
                 actions[(i * p.nveh + v) * 2..][..2].copy_from_slice(&a[2 * i..2 * i + 2]);
             }

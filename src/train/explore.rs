@@ -2,9 +2,9 @@
 //! deterministic policy plus Ornstein–Uhlenbeck noise (eq. 24) — on the host on the CPU path, on
 //! the device next to the WGSL environment on the GPU path.
 
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor};
 
-use crate::gpu::launch::host;
+use crate::gpu::launch::{host, to_device};
 use crate::learn::noise::{OuDevice, OuNoise};
 use crate::vec_env::Transition;
 
@@ -44,7 +44,7 @@ impl Noise {
             Noise::Host(ou) => {
                 let ended = prev.map_or(vec![true; n], |s| s.ended.clone());
                 let p = host(policy);
-                Tensor::<2>::from_data(TensorData::new(ou.apply(step, &p, &ended), [n, m]), device)
+                to_device(ou.apply(step, &p, &ended), n, m, device)
             }
             Noise::Device(ou) => {
                 let done = prev

@@ -20,13 +20,14 @@ mod log;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor};
 
 use crate::config::{Config, role_of};
 use crate::error::InputError;
 use crate::eval::baseline::Baseline;
 use crate::eval::{EvalMetrics, evaluate};
 use crate::gpu::device::{DeviceChoice, Opened, open};
+use crate::gpu::launch::to_device;
 use crate::gpu::wgsl_env::WgslEnv;
 use crate::learn::noise::{OuDevice, OuNoise};
 use crate::learn::replay::Replay;
@@ -150,10 +151,6 @@ struct Guide {
     flags: Tensor<2>,
 }
 
-fn tensor2(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
-    Tensor::<2>::from_data(TensorData::new(data, [rows, cols]), device)
-}
-
 impl<'a> Session<'a> {
     /// Opens the device, checks the memory, builds environment, agents, replay and noise, and
     /// makes (or locks and restores) the run directory.
@@ -187,7 +184,7 @@ impl<'a> Session<'a> {
             let g = t.guide_envs as usize;
             Guide {
                 baseline: Baseline::new(n, nveh),
-                flags: tensor2(
+                flags: to_device(
                     (0..n).map(|i| (i < g) as u8 as f32).collect(),
                     n,
                     1,
@@ -318,7 +315,7 @@ impl<'a> Session<'a> {
             // something else in the process draws from the device generator meanwhile.
             let mut a = vec![0.0f32; n * nveh * 2];
             crate::sim::env::random_actions(cfg.seed, step as u32, n, nveh, &mut a);
-            tensor2(a, n, nveh * 2, &self.device)
+            to_device(a, n, nveh * 2, &self.device)
         } else {
             let policy = act_all(&self.agents, cfg, self.env.params(), obs);
             self.noise.apply(step as u32, policy, prev, &self.device)
@@ -335,7 +332,7 @@ impl<'a> Session<'a> {
             }
         }
         let demo = guide.baseline.act(e);
-        let demo = tensor2(demo[..g * nveh * 2].to_vec(), g, nveh * 2, &self.device);
+        let demo = to_device(demo[..g * nveh * 2].to_vec(), g, nveh * 2, &self.device);
         Tensor::cat(vec![demo, actions.slice([g..n, 0..nveh * 2])], 0)
     }
 

@@ -679,7 +679,7 @@ impl Engine for CpuParts {
         let rows = obs.dims()[0];
         let x = host(obs);
         let a = self.learner.act(&x, rows);
-        Tensor::from_data(TensorData::new(a, [rows, act_dim]), device)
+        crate::gpu::launch::to_device(a, rows, act_dim, device)
     }
 
     fn actor_params(&self) -> Vec<Vec<f32>> {
