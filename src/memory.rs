@@ -24,11 +24,19 @@ pub struct Need {
     pub bytes: f64,
 }
 
-/// Bytes this process may plan for: [`LIMIT_VAR`] if set, else the smaller of the OS's available
-/// memory and the cgroup's remaining limit; `None` where neither can be read.
-pub fn available() -> Option<f64> {
+/// Bytes this process may plan for: [`LIMIT_VAR`] if set (anything but a number of bytes there is
+/// an error), else the smaller of the OS's available memory and the cgroup's remaining limit;
+/// `None` where neither can be read.
+pub fn available() -> Result<Option<f64>, InputError> {
     if let Some(v) = std::env::var_os(LIMIT_VAR) {
-        return v.to_str().and_then(|s| s.trim().parse::<f64>().ok());
+        let text = v.to_string_lossy();
+        return match text.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() && x >= 0.0 => Ok(Some(x)),
+            _ => Err(InputError::new(format!(
+                "{LIMIT_VAR}: expected a number of bytes (got `{}`)",
+                text.escape_debug()
+            ))),
+        };
     }
     let meminfo = std::fs::read_to_string("/proc/meminfo").ok().and_then(|s| {
         s.lines()
@@ -44,10 +52,10 @@ pub fn available() -> Option<f64> {
     };
     let cgroup = read("/sys/fs/cgroup/memory.max")
         .map(|max| max - read("/sys/fs/cgroup/memory.current").unwrap_or(0.0));
-    match (meminfo, cgroup) {
+    Ok(match (meminfo, cgroup) {
         (Some(a), Some(b)) => Some(a.min(b)),
         (a, b) => a.or(b),
-    }
+    })
 }
 
 /// Bytes in a unit people read (GB/MB/kB, decimal).

@@ -417,3 +417,54 @@ fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
         assert_input_error(&o, &[&format!("--set {set}"), must]);
     }
 }
+
+#[test]
+fn a_memory_limit_that_is_not_a_number_is_one_error_line() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["rollout", "--envs", "4", "--steps", "1"])
+        .env(shoal::memory::LIMIT_VAR, "lots")
+        .output()
+        .unwrap();
+    assert_input_error(&o, &[shoal::memory::LIMIT_VAR, "`lots`"]);
+}
+
+#[test]
+fn several_policies_must_share_a_task_and_animate_needs_a_writable_folder() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (a1, a2) = (
+        root.join("policies/approach1"),
+        root.join("policies/approach2"),
+    );
+    let (a1, a2) = (a1.to_str().unwrap(), a2.to_str().unwrap());
+    assert_input_error(
+        &trainer(&["eval", "--policy", a1, "--policy", a2, "--episodes", "2"]),
+        &["--policy", "trained on another task"],
+    );
+    let dir = TempDir::new("cli-multi");
+    assert_input_error(
+        &trainer(&[
+            "eval",
+            "--policy",
+            a1,
+            "--policy",
+            a1,
+            "--episodes",
+            "2",
+            "--plots",
+            dir.to_str().unwrap(),
+        ]),
+        &["--plots", "single --policy"],
+    );
+    let file = write(dir.path(), "a_file", "not a folder");
+    assert_input_error(
+        &trainer(&[
+            "eval",
+            "--baseline",
+            "--scenario",
+            "free_q1",
+            "--animate",
+            &file,
+        ]),
+        &["a_file"],
+    );
+}

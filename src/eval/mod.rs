@@ -167,7 +167,7 @@ pub fn run(
             n,
             "--episodes (or a scenario's episodes)",
         )],
-        crate::memory::available(),
+        crate::memory::available()?,
         "eval",
     )?;
     let mut cpu = BatchedEnv::new(&cfg, n, 0)?;

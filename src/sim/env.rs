@@ -312,7 +312,7 @@ impl BatchedEnv {
         }
         crate::memory::check(
             &[memory_need(cfg, n, "envs")],
-            crate::memory::available(),
+            crate::memory::available()?,
             "config",
         )?;
         let pool = match threads {

@@ -165,7 +165,7 @@ impl<'a> Session<'a> {
         // Everything this run will hold, before any of it is allocated.
         let mut needs = budget::training_needs(cfg);
         needs.push(crate::sim::env::memory_need(cfg, n, "envs"));
-        crate::memory::check(&needs, crate::memory::available(), "config")?;
+        crate::memory::check(&needs, crate::memory::available()?, "config")?;
         let mut env = match &opened {
             Opened::Wgpu(d) => VecEnv::Wgsl(
                 Box::new(WgslEnv::new(cfg, n, &d.device, d.max_binding)?),
