@@ -427,10 +427,7 @@ pub fn write(policy: &Policy, out: &Path, format: Format) -> Result<Vec<PathBuf>
     let mut files = Vec::new();
     let mut put = |name: String, bytes: Vec<u8>| -> Result<(), InputError> {
         let fin = out.join(&name);
-        let tmp = out.join(format!(".{name}.tmp"));
-        std::fs::write(&tmp, bytes)
-            .and_then(|_| std::fs::rename(&tmp, &fin))
-            .map_err(|e| err(&fin, e))?;
+        crate::runlog::write_atomic(&fin, &bytes)?;
         files.push(fin);
         Ok(())
     };

@@ -14,6 +14,22 @@ pub mod metrics;
 pub mod rundir;
 pub mod tensorboard;
 
+/// Writes `bytes` to `path` through a temporary file beside it (`.<name>.tmp`), synced, and a
+/// rename: a reader sees the old file or the new one, never half of one.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), crate::error::InputError> {
+    let mut name = std::ffi::OsString::from(".");
+    name.push(path.file_name().unwrap_or_default());
+    name.push(".tmp");
+    let tmp = path.with_file_name(name);
+    std::fs::write(&tmp, bytes)
+        .and_then(|_| std::fs::File::open(&tmp)?.sync_all())
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            crate::error::InputError::new(format!("{}: cannot write: {e}", path.display()))
+        })
+}
+
 /// Where a run (or a policy) came from: the program, its source and how it was invoked.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -84,8 +100,9 @@ impl RunSummary {
 
     /// Writes it into `run` (one line of JSON).
     pub fn write(&self, run: &Path) -> Result<(), crate::error::InputError> {
-        let path = Self::path(run);
-        std::fs::write(&path, serde_json::to_string(self).expect("json"))
-            .map_err(|e| crate::error::InputError::new(format!("{}: {e}", path.display())))
+        write_atomic(
+            &Self::path(run),
+            serde_json::to_string(self).expect("json").as_bytes(),
+        )
     }
 }

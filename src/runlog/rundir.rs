@@ -107,7 +107,8 @@ impl std::fmt::Display for Dropped {
 
 /// Cuts the run's logs back to batched step `step` (the checkpoint being resumed): rows of
 /// `metrics.csv` and records of every `events.out.tfevents.*` file with a later step go, and so
-/// does a torn last line or record. Each file is rewritten through a temporary name and a rename.
+/// does a torn last line or record. Each file is rewritten through a temporary name and a rename
+/// (`runlog::write_atomic`).
 pub fn truncate_logs(run: &Path, step: u64) -> Result<Dropped, InputError> {
     let mut dropped = Dropped::default();
     let csv = run.join("metrics.csv");
@@ -139,7 +140,7 @@ pub fn truncate_logs(run: &Path, step: u64) -> Result<Dropped, InputError> {
             kept.push('\n');
         }
         if kept.len() != text.len() {
-            replace(&csv, kept.as_bytes())?;
+            super::write_atomic(&csv, kept.as_bytes())?;
         }
     }
     let entries =
@@ -149,7 +150,7 @@ pub fn truncate_logs(run: &Path, step: u64) -> Result<Dropped, InputError> {
         let is_events = path
             .file_name()
             .and_then(|n| n.to_str())
-            .is_some_and(|n| n.starts_with("events.out.tfevents.") && !n.ends_with(".tmp"));
+            .is_some_and(|n| n.starts_with("events.out.tfevents."));
         if !is_events {
             continue;
         }
@@ -168,21 +169,10 @@ pub fn truncate_logs(run: &Path, step: u64) -> Result<Dropped, InputError> {
             // Torn bytes count as one dropped record.
             let torn = records.iter().map(|r| r.1.len()).sum::<usize>() != bytes.len();
             dropped.events += records.len() - n_kept + torn as usize;
-            replace(&path, &kept)?;
+            super::write_atomic(&path, &kept)?;
         }
     }
     Ok(dropped)
-}
-
-/// Replaces `path` with `bytes` through a temporary file and a rename.
-fn replace(path: &Path, bytes: &[u8]) -> Result<(), InputError> {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(".tmp");
-    let tmp = path.with_file_name(name);
-    std::fs::write(&tmp, bytes)
-        .and_then(|_| File::open(&tmp)?.sync_all())
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| InputError::new(format!("{}: cannot rewrite: {e}", path.display())))
 }
 
 #[cfg(test)]

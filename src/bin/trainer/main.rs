@@ -304,7 +304,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
             }
             let cfg = Config::resolve(config.as_deref(), &overrides)?;
             if let Some(p) = write_config {
-                write_atomic(&p, cfg.to_toml().as_bytes())?;
+                shoal::runlog::write_atomic(&p, cfg.to_toml().as_bytes())?;
             }
             let stats = shoal::sim::rollout::run(&cfg, steps, threads)?;
             println!("{stats}");
@@ -571,12 +571,4 @@ fn machine() -> String {
         .unwrap_or_else(|| "unknown CPU".into());
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     format!("{cpu}, {cores} cores")
-}
-
-/// Writes through a temporary file and a rename, so an existing file is never left half-written.
-fn write_atomic(path: &PathBuf, bytes: &[u8]) -> Result<(), InputError> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| InputError::new(format!("{}: cannot write: {e}", path.display())))
 }
