@@ -14,6 +14,9 @@ use crate::error::InputError;
 /// `configs/default.toml`, compiled in.
 pub const EMBEDDED_DEFAULT: &str = include_str!("../configs/default.toml");
 
+/// `configs/main_cpu.toml`, compiled in: what the main job trains when its device is the CPU.
+pub const EMBEDDED_MAIN_CPU: &str = include_str!("../configs/main_cpu.toml");
+
 /// Upper bound on vehicles in one formation (the WGSL kernels use fixed-size arrays).
 pub const MAX_VEHICLES: usize = 16;
 /// Upper bound on obstacles per episode.
@@ -332,6 +335,14 @@ pub struct TrainConfig {
     pub checkpoint_every: u64,
     /// Episodes of the deterministic policy evaluated at the end (default: 256)
     pub eval_episodes: u32,
+    /// Episodes of the deterministic validation at every checkpoint (validation seed: run seed +
+    /// 500 009), logged in `validation.csv`; `checkpoints/best` names the best checkpoint, which
+    /// the final evaluation, `trainer eval` and `trainer export` of the run use; 0 = none
+    /// (default: 0)
+    pub validate_episodes: u32,
+    /// A checkpoint counts as best only with a validation formation distance RMS within this, m
+    /// (success alone would pick followers that never form up; `train::validate`) (default: 3.0)
+    pub validate_max_dist_rmse: f32,
     /// Curriculum (paper §5.3): episodes have no obstacles until this batched step (default: 0)
     pub obstacles_from_step: u64,
     /// Environments (the first ones) driven by the classical baseline instead of the policy, so
@@ -356,6 +367,8 @@ impl Default for TrainConfig {
             log_every: 100,
             checkpoint_every: 5000,
             eval_episodes: 256,
+            validate_episodes: 0,
+            validate_max_dist_rmse: 3.0,
             obstacles_from_step: 0,
             guide_envs: 0,
             td3: Td3Config::default(),
@@ -689,6 +702,12 @@ impl Config {
             .expect("embedded default is valid")
     }
 
+    /// `configs/main_cpu.toml` as compiled in: the main job's recipe on the CPU.
+    pub fn embedded_main_cpu() -> Config {
+        Config::from_toml(EMBEDDED_MAIN_CPU, "<embedded configs/main_cpu.toml>")
+            .expect("embedded CPU recipe is valid")
+    }
+
     /// Checks every value against its allowed range; `Err((key, message))` names the first offender.
     pub fn validate(&self) -> Result<(), (String, String)> {
         let e = &self.env;
@@ -883,6 +902,18 @@ impl Config {
             MAX_EPISODES as f64,
         )?;
         range(
+            "train.validate_episodes",
+            t.validate_episodes as f64,
+            0.0,
+            MAX_EPISODES as f64,
+        )?;
+        range(
+            "train.validate_max_dist_rmse",
+            t.validate_max_dist_rmse as f64,
+            0.0,
+            1e4,
+        )?;
+        range(
             "train.obstacles_from_step",
             t.obstacles_from_step as f64,
             0.0,
@@ -958,10 +989,18 @@ pub struct Overrides {
 impl Config {
     /// Merges defaults < config file < flags into the configuration a run uses, and validates it.
     pub fn resolve(file: Option<&Path>, o: &Overrides) -> Result<Config, InputError> {
-        let mut cfg = match file {
+        let cfg = match file {
             Some(p) => Config::from_file(p)?,
             None => Config::embedded(),
         };
+        let origin = file.map_or("<embedded default>".to_string(), |p| {
+            p.display().to_string()
+        });
+        Config::resolve_over(cfg, &origin, o)
+    }
+
+    /// [`Config::resolve`] over the configuration `cfg` read from `origin` (named in errors).
+    pub fn resolve_over(mut cfg: Config, origin: &str, o: &Overrides) -> Result<Config, InputError> {
         if let Some(v) = o.seed {
             cfg.seed = v;
         }
@@ -975,9 +1014,6 @@ impl Config {
             cfg.observation = v;
         }
         let cfg = cfg.with_sets(&o.sets)?;
-        let origin = file.map_or("<embedded default>".to_string(), |p| {
-            p.display().to_string()
-        });
         cfg.validate().map_err(|(key, msg)| {
             InputError::new(format!("{origin} + flags: key `{key}`: {msg}"))
         })?;
@@ -1255,6 +1291,15 @@ mod tests {
     #[test]
     fn embedded_default_equals_impl_default() {
         assert_eq!(Config::embedded(), Config::default());
+    }
+
+    #[test]
+    fn the_embedded_cpu_recipe_is_the_file_and_validates_with_a_time_budget() {
+        let cpu = Config::embedded_main_cpu();
+        assert_eq!(cpu, Config::from_file(Path::new("configs/main_cpu.toml")).unwrap());
+        assert!(cpu.validate().is_ok());
+        assert!(cpu.train.minutes > 0.0 && cpu.train.minutes <= 30.0);
+        assert!(cpu.train.validate_episodes > 0);
     }
 
     #[test]

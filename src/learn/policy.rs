@@ -79,7 +79,8 @@ pub fn role_dims(cfg: &Config) -> [usize; 3] {
 }
 
 /// Loads a shipped policy folder (`metadata.toml` + `<role>.safetensors`), a run directory
-/// (`config.toml` + `checkpoints/latest`) or one of its checkpoints (`checkpoints/step_<k>`).
+/// (`config.toml` + `checkpoints/best` if it validated, else `checkpoints/latest`) or one of its
+/// checkpoints (`checkpoints/step_<k>`).
 pub fn load(dir: &Path, device: &Device) -> Result<Policy, InputError> {
     load_as(dir, device, "--policy")
 }
@@ -96,12 +97,14 @@ pub fn load_as(dir: &Path, device: &Device, flag: &str) -> Result<Policy, InputE
     } else if dir.join("checkpoints").join("latest").exists()
         || dir.join(ROLES[0]).join("actor.bpk").exists()
     {
-        // A run directory (its latest checkpoint) or one checkpoint `RUN/checkpoints/step_<k>`.
+        // A run directory (its best checkpoint on validation, else its latest) or one checkpoint
+        // `RUN/checkpoints/step_<k>`.
         let (run, ck) = if dir.join("checkpoints").join("latest").exists() {
-            (
-                dir.to_path_buf(),
-                crate::runlog::rundir::latest_checkpoint(dir)?,
-            )
+            let ck = match crate::runlog::rundir::best_checkpoint(dir)? {
+                Some(best) => best,
+                None => crate::runlog::rundir::latest_checkpoint(dir)?,
+            };
+            (dir.to_path_buf(), ck)
         } else {
             let run = dir
                 .parent()

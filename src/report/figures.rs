@@ -226,6 +226,54 @@ pub fn training(header: &[String], rows: &[Vec<f64>], title: &str) -> Figure {
     }
 }
 
+/// Validation during training against wall time, one line per run (`runs`: label and its
+/// `validation.csv` rows): deterministic success with the 95 % level dashed, and the formation
+/// distance RMS.
+pub fn validation(runs: &[(String, Vec<crate::train::validate::Row>)], title: &str) -> Figure {
+    let mut success = Panel {
+        title: "Validation success (deterministic policy)".into(),
+        xlabel: "training wall time, min".into(),
+        ylabel: "success, %".into(),
+        ..Panel::default()
+    };
+    let mut dist = Panel {
+        title: "Validation formation distance RMS".into(),
+        xlabel: "training wall time, min".into(),
+        ylabel: "RMS, m (log10)".into(),
+        ..Panel::default()
+    };
+    let mut t_max: f64 = 0.0;
+    for (k, (label, rows)) in runs.iter().enumerate() {
+        let pts = |f: &dyn Fn(&crate::train::validate::Row) -> f64| -> Vec<(f64, f64)> {
+            rows.iter()
+                .map(|r| (r.wall_s / 60.0, f(r)))
+                .filter(|p| p.1.is_finite())
+                .collect()
+        };
+        t_max = t_max.max(rows.iter().map(|r| r.wall_s / 60.0).fold(0.0, f64::max));
+        success
+            .series
+            .push(series(label.clone(), k, false, pts(&|r| 100.0 * r.success)));
+        dist.series.push(series(
+            label.clone(),
+            k,
+            false,
+            pts(&|r| r.dist_rmse.max(1e-3).log10()),
+        ));
+    }
+    success.series.push(series(
+        "95 %".into(),
+        7,
+        true,
+        vec![(0.0, 95.0), (t_max.max(1e-3), 95.0)],
+    ));
+    Figure {
+        title: title.into(),
+        panels: vec![success, dist],
+        cols: 2,
+    }
+}
+
 /// Writes a trace as CSV (`t`, then per vehicle x, y, psi, u, v, r, X_prop, delta_r_deg, then per
 /// follower d_err, angle_err_deg) for replotting elsewhere.
 pub fn trace_csv(tr: &Trace) -> String {

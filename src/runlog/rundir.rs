@@ -1,5 +1,5 @@
 //! A run directory's integrity: one writer at a time (an OS file lock held for the process's
-//! lifetime), a `checkpoints/latest` pointer that can only name a `step_<k>` of this run, and logs
+//! lifetime), `checkpoints/latest` and `checkpoints/best` pointers that can only name a `step_<k>` of this run, and logs
 //! (`metrics.csv`, TensorBoard event files) cut back to the checkpoint a resumed run continues
 //! from, so no step appears twice and no row outlives the state it came from.
 
@@ -55,18 +55,38 @@ pub fn is_checkpoint_name(name: &str) -> bool {
 /// The checkpoint `checkpoints/latest` names: only a `step_<k>` directory inside this run's
 /// `checkpoints/` (never a path that leads elsewhere).
 pub fn latest_checkpoint(run: &Path) -> Result<PathBuf, InputError> {
-    let latest = run.join("checkpoints").join("latest");
-    let text = std::fs::read_to_string(&latest).map_err(|e| {
+    pointed(run, LATEST)?.ok_or_else(|| {
         InputError::new(format!(
-            "{}: no checkpoint to resume from ({e})",
-            latest.display()
+            "{}: no checkpoint to resume from",
+            run.join("checkpoints").join(LATEST).display()
         ))
-    })?;
+    })
+}
+
+/// The checkpoint `checkpoints/best` names (the best on validation, with
+/// `train.validate_episodes`), held to the same rules as `latest`; `None` without the pointer.
+pub fn best_checkpoint(run: &Path) -> Result<Option<PathBuf>, InputError> {
+    pointed(run, BEST)
+}
+
+/// The pointer to the run's latest checkpoint.
+pub const LATEST: &str = "latest";
+/// The pointer to the run's best checkpoint on validation.
+pub const BEST: &str = "best";
+
+/// The `step_<k>` directory that `checkpoints/<pointer>` names, `None` if there is no pointer.
+fn pointed(run: &Path, pointer: &str) -> Result<Option<PathBuf>, InputError> {
+    let file = run.join("checkpoints").join(pointer);
+    let text = match std::fs::read_to_string(&file) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(InputError::new(format!("{}: {e}", file.display()))),
+    };
     let name = text.trim();
     if !is_checkpoint_name(name) {
         return Err(InputError::new(format!(
             "{}: names `{}`, expected `step_<k>` of this run's checkpoints/",
-            latest.display(),
+            file.display(),
             name.escape_debug()
         )));
     }
@@ -74,11 +94,17 @@ pub fn latest_checkpoint(run: &Path) -> Result<PathBuf, InputError> {
     if !ck.is_dir() {
         return Err(InputError::new(format!(
             "{}: names `{name}`, which is not a directory in {}",
-            latest.display(),
+            file.display(),
             run.join("checkpoints").display()
         )));
     }
-    Ok(ck)
+    Ok(Some(ck))
+}
+
+/// Points `checkpoints/<pointer>` at `step_<step>` (through a temporary file and a rename).
+pub fn point(run: &Path, pointer: &str, step: u64) -> Result<(), InputError> {
+    let file = run.join("checkpoints").join(pointer);
+    super::write_atomic(&file, format!("step_{step}").as_bytes())
 }
 
 /// What [`truncate_logs`] dropped.
@@ -90,6 +116,8 @@ pub struct Dropped {
     pub metric_steps: Option<(u64, u64)>,
     /// TensorBoard records after the checkpoint's step (or torn by a kill).
     pub events: usize,
+    /// `validation.csv` rows after the checkpoint's step.
+    pub validation_rows: usize,
 }
 
 impl std::fmt::Display for Dropped {
@@ -97,8 +125,8 @@ impl std::fmt::Display for Dropped {
         match self.metric_steps {
             Some((a, b)) => write!(
                 f,
-                "{} metrics.csv rows (steps {a}–{b}) and {} TensorBoard records",
-                self.metric_rows, self.events
+                "{} metrics.csv rows (steps {a}–{b}), {} validation.csv rows and {} TensorBoard records",
+                self.metric_rows, self.validation_rows, self.events
             ),
             None => write!(f, "{} TensorBoard records", self.events),
         }
@@ -111,38 +139,10 @@ impl std::fmt::Display for Dropped {
 /// (`runlog::write_atomic`).
 pub fn truncate_logs(run: &Path, step: u64) -> Result<Dropped, InputError> {
     let mut dropped = Dropped::default();
-    let csv = run.join("metrics.csv");
-    if csv.exists() {
-        let text = std::fs::read_to_string(&csv)
-            .map_err(|e| InputError::new(format!("{}: {e}", csv.display())))?;
-        let mut kept = String::with_capacity(text.len());
-        let complete = text.ends_with('\n');
-        let lines: Vec<&str> = text.lines().collect();
-        for (i, line) in lines.iter().enumerate() {
-            let torn = i + 1 == lines.len() && !complete;
-            let row_step = line.split(',').next().and_then(|s| s.parse::<u64>().ok());
-            match row_step {
-                // The header (and any line without a step) stays; a torn header is rewritten.
-                None if i == 0 && !torn => kept.push_str(line),
-                None if i == 0 => continue,
-                Some(s) if s <= step && !torn => kept.push_str(line),
-                Some(s) => {
-                    dropped.metric_rows += 1;
-                    let (a, b) = dropped.metric_steps.unwrap_or((s, s));
-                    dropped.metric_steps = Some((a.min(s), b.max(s)));
-                    continue;
-                }
-                None => {
-                    dropped.metric_rows += 1;
-                    continue;
-                }
-            }
-            kept.push('\n');
-        }
-        if kept.len() != text.len() {
-            super::write_atomic(&csv, kept.as_bytes())?;
-        }
-    }
+    let (rows, steps) = truncate_csv(&run.join("metrics.csv"), step)?;
+    dropped.metric_rows = rows;
+    dropped.metric_steps = steps;
+    dropped.validation_rows = truncate_csv(&run.join(VALIDATION_CSV), step)?.0;
     let entries =
         std::fs::read_dir(run).map_err(|e| InputError::new(format!("{}: {e}", run.display())))?;
     for entry in entries.flatten() {
@@ -173,6 +173,49 @@ pub fn truncate_logs(run: &Path, step: u64) -> Result<Dropped, InputError> {
         }
     }
     Ok(dropped)
+}
+
+/// The validation log of a run (`train.validate_episodes`).
+pub const VALIDATION_CSV: &str = "validation.csv";
+
+/// Keeps the header and the rows of the CSV file at `csv` (first column: the step) up to `step`,
+/// dropping a torn last line; returns how many rows went and their first and last steps. A missing
+/// file is nothing to cut.
+fn truncate_csv(csv: &Path, step: u64) -> Result<(usize, Option<(u64, u64)>), InputError> {
+    let (mut rows, mut steps) = (0, None);
+    if !csv.exists() {
+        return Ok((rows, steps));
+    }
+    let text = std::fs::read_to_string(csv)
+        .map_err(|e| InputError::new(format!("{}: {e}", csv.display())))?;
+    let mut kept = String::with_capacity(text.len());
+    let complete = text.ends_with('\n');
+    let lines: Vec<&str> = text.lines().collect();
+    for (i, line) in lines.iter().enumerate() {
+        let torn = i + 1 == lines.len() && !complete;
+        let row_step = line.split(',').next().and_then(|s| s.parse::<u64>().ok());
+        match row_step {
+            // The header (and any line without a step) stays; a torn header is rewritten.
+            None if i == 0 && !torn => kept.push_str(line),
+            None if i == 0 => continue,
+            Some(s) if s <= step && !torn => kept.push_str(line),
+            Some(s) => {
+                rows += 1;
+                let (a, b) = steps.unwrap_or((s, s));
+                steps = Some((a.min(s), b.max(s)));
+                continue;
+            }
+            None => {
+                rows += 1;
+                continue;
+            }
+        }
+        kept.push('\n');
+    }
+    if kept.len() != text.len() {
+        super::write_atomic(csv, kept.as_bytes())?;
+    }
+    Ok((rows, steps))
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ use crate::error::InputError;
 use crate::sim::env::{BatchedEnv, event, random_actions};
 
 /// What a rollout measured.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct RolloutStats {
     /// Rows stepped together.
     pub envs: usize,

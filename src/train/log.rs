@@ -196,6 +196,24 @@ impl Logger {
         }
     }
 
+    /// A line that stays (not redrawn over).
+    pub fn note(&self, line: &str) {
+        if !self.quiet {
+            eprintln!("{line}");
+        }
+    }
+
+    /// Scalars outside the interval's columns (validation), to TensorBoard.
+    pub fn scalars(&mut self, step: u64, values: &[(&str, f64)]) -> Result<(), InputError> {
+        let io = |e: std::io::Error| InputError::new(format!("{}: {e}", self.run_dir.display()));
+        for (name, v) in values {
+            if v.is_finite() {
+                self.tb.scalar(name, step, *v as f32).map_err(io)?;
+            }
+        }
+        self.tb.flush().map_err(io)
+    }
+
     /// Ends the in-place line (before other output).
     pub fn newline(&self) {
         if self.tty && !self.quiet {

@@ -9,6 +9,7 @@
 //!
 //! - [`budget`]: the memory a training needs, checked before anything is allocated.
 //! - [`checkpoint`]: run directories and checkpoints.
+//! - [`validate`]: validation at each checkpoint and `checkpoints/best` (model selection).
 //! - `explore`, `log`, `diagnose`: exploration noise, interval logging, why a run stopped.
 
 pub mod budget;
@@ -16,6 +17,7 @@ pub mod checkpoint;
 mod diagnose;
 mod explore;
 mod log;
+pub mod validate;
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -67,6 +69,8 @@ pub struct TrainSummary {
     pub interrupted: bool,
     /// Deterministic evaluation at the end.
     pub eval: EvalMetrics,
+    /// The checkpoint that evaluation is of: the last, or the best on validation.
+    pub evaluated_step: u64,
 }
 
 /// The three roles' untrained learners of a run with `cfg.seed` (leader, left, right; `obs_dims`
@@ -116,6 +120,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> 
         interrupted = crate::interrupt::take();
         if step % t.checkpoint_every == 0 || step == t.steps || out_of_time || interrupted {
             checkpoint::checkpoint(&s.run_dir, step, &s.agents)?;
+            s.validate(step, started)?;
         }
         if out_of_time || interrupted {
             break;
@@ -141,6 +146,7 @@ struct Session<'a> {
     _lock: crate::runlog::rundir::RunLock,
     start_step: u64,
     log: Logger,
+    validator: Option<validate::Validator>,
 }
 
 /// Demonstrations: the first `guide_envs` rows fly the classical baseline (CPU path), flagged in
@@ -256,6 +262,7 @@ impl<'a> Session<'a> {
             .map_err(|e| InputError::new(format!("{}: {e}", config_path.display())))?;
         let provenance = crate::runlog::Provenance::current(&device_name);
         let log = Logger::open(&run_dir, opts.quiet, cfg, &provenance, start_step)?;
+        let validator = validate::Validator::open(cfg, &run_dir, start_step)?;
         crate::interrupt::install();
         log.say(&format!(
             "train: {} | {n} envs | approach {} | run {}",
@@ -278,7 +285,45 @@ impl<'a> Session<'a> {
             _lock: lock,
             start_step,
             log,
+            validator,
         })
+    }
+
+    /// Validates the checkpoint just written at `step` (with `train.validate_episodes`).
+    fn validate(&mut self, step: u64, started: Instant) -> Result<(), InputError> {
+        let Some(v) = self.validator.as_mut() else {
+            return Ok(());
+        };
+        let (row, m) = v.check(
+            self.cfg,
+            &self.agents,
+            &self.device,
+            &self.run_dir,
+            step,
+            started.elapsed().as_secs_f64(),
+        )?;
+        let best = v.best().cloned().expect("a validated run has a best");
+        self.log.scalars(
+            step,
+            &[
+                ("val/success_rate", m.success_rate.value),
+                ("val/collision_rate", m.collision_rate.value),
+                ("val/formation_dist_rmse_m", m.formation_dist_rmse_m.value),
+                ("val/formation_angle_rmse_deg", m.formation_angle_rmse_deg.value),
+            ],
+        )?;
+        self.log.newline();
+        self.log.note(&format!(
+            "validation at step {step} ({:.1} min): success {:.1}%, collisions {:.1}%, formation {:.2} m / {:.1}° | best {:.1}% at step {}",
+            row.wall_s / 60.0,
+            100.0 * row.success,
+            100.0 * m.collision_rate.value,
+            m.formation_dist_rmse_m.value,
+            m.formation_angle_rmse_deg.value,
+            100.0 * best.success,
+            best.step
+        ));
+        Ok(())
     }
 
     /// The curriculum of §5.3: obstacles from `train.obstacles_from_step` on.
@@ -415,15 +460,29 @@ impl<'a> Session<'a> {
         interrupted: bool,
     ) -> Result<TrainSummary, InputError> {
         let (cfg, t) = (self.cfg, &self.cfg.train);
+        let mut agents = self.agents;
+        // With validation, the final evaluation is of the best checkpoint on it.
+        let mut evaluated_step = steps;
+        if let Some(best) = self.validator.as_ref().and_then(|v| v.best()) {
+            if best.step != steps {
+                let ck = self.run_dir.join("checkpoints").join(format!("step_{}", best.step));
+                for (r, a) in agents.iter_mut().enumerate() {
+                    a.load(&ck.join(crate::config::ROLES[r]))
+                        .map_err(|e| InputError::new(format!("{}: {e}", ck.display())))?;
+                }
+            }
+            evaluated_step = best.step;
+        }
         if !self.opts.quiet && t.eval_episodes > 0 {
             eprintln!(
-                "train: evaluating the deterministic policy on {} episodes (Ctrl-C stops)",
+                "train: evaluating the deterministic policy of step {evaluated_step}{} on {} episodes (Ctrl-C stops)",
+                if evaluated_step == steps { "" } else { " (the best on validation)" },
                 t.eval_episodes
             );
         }
         let eval = evaluate(
             cfg,
-            &self.agents,
+            &agents,
             &self.device,
             t.eval_episodes as usize,
             cfg.seed.wrapping_add(1_000_003),
@@ -453,6 +512,7 @@ impl<'a> Session<'a> {
             device: self.device_name,
             interrupted,
             eval,
+            evaluated_step,
         })
     }
 }

@@ -119,6 +119,9 @@ enum Command {
         /// Also write the resolved configuration to this file.
         #[arg(long)]
         write_config: Option<PathBuf>,
+        /// Print the statistics as one JSON object (the fields of `sim::rollout::RolloutStats`).
+        #[arg(long)]
+        json: bool,
     },
     /// Measures a trained policy (or the classical baseline) over many batched episodes.
     Eval(eval::EvalOptions),
@@ -142,12 +145,13 @@ enum Command {
         #[arg(long)]
         parity: Option<usize>,
     },
-    /// Draws a run's training curves (PNG and SVG) from its metrics.csv.
+    /// Draws training curves (PNG and SVG) from each run's metrics.csv, and validation success
+    /// against wall time across the runs that validated (validation.csv).
     Plot {
-        /// Run directory.
-        #[arg(long)]
-        run: PathBuf,
-        /// Folder for the figures (default: the run directory).
+        /// Run directory (repeatable: one line per run in the validation figure).
+        #[arg(long, required = true)]
+        run: Vec<PathBuf>,
+        /// Folder for the figures (default: the first run's directory).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -285,6 +289,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
             threads,
             set,
             write_config,
+            json,
         } => {
             let overrides = Overrides {
                 seed,
@@ -307,7 +312,11 @@ fn run(cli: Cli) -> Result<(), InputError> {
                 shoal::runlog::write_atomic(&p, cfg.to_toml().as_bytes())?;
             }
             let stats = shoal::sim::rollout::run(&cfg, steps, threads)?;
-            println!("{stats}");
+            if json {
+                println!("{}", serde_json::to_string(&stats).expect("json"));
+            } else {
+                println!("{stats}");
+            }
             Ok(())
         }
         Command::Eval(o) => {
@@ -381,19 +390,50 @@ fn run(cli: Cli) -> Result<(), InputError> {
             Ok(())
         }
         Command::Plot { run, out } => {
-            let (h, rows) = shoal::runlog::metrics::read(&run.join("metrics.csv"))?;
-            let dir = out.unwrap_or_else(|| run.clone());
+            let dir = out.clone().unwrap_or_else(|| run[0].clone());
             std::fs::create_dir_all(&dir)
                 .map_err(|e| InputError::new(format!("{}: {e}", dir.display())))?;
-            let fig = shoal::report::figures::training(
-                &h,
-                &rows,
-                &format!("Training: {}", run.display()),
-            );
-            let files = shoal::report::plot::save(&fig, &dir.join("training"))
-                .map_err(|e| InputError::new(format!("{}: cannot write: {e}", dir.display())))?;
-            for f in files {
-                println!("wrote {}", f.display());
+            let mut validated = Vec::new();
+            for r in &run {
+                let (h, rows) = shoal::runlog::metrics::read(&r.join("metrics.csv"))?;
+                let fig = shoal::report::figures::training(
+                    &h,
+                    &rows,
+                    &format!("Training: {}", r.display()),
+                );
+                // Several runs into one folder: one training figure each, named by the run.
+                let stem = if run.len() > 1 {
+                    let name = r.file_name().map_or("run".into(), |n| n.to_string_lossy());
+                    dir.join(format!("training_{name}"))
+                } else {
+                    dir.join("training")
+                };
+                let files = shoal::report::plot::save(&fig, &stem)
+                    .map_err(|e| InputError::new(format!("{}: cannot write: {e}", dir.display())))?;
+                for f in files {
+                    println!("wrote {}", f.display());
+                }
+                let csv = r.join(shoal::runlog::rundir::VALIDATION_CSV);
+                let rows = shoal::train::validate::read(&csv)?;
+                if !rows.is_empty() {
+                    let seed = Config::from_file(&r.join("config.toml")).map(|c| c.seed);
+                    let label = match seed {
+                        Ok(s) => format!("seed {s}"),
+                        Err(_) => r.display().to_string(),
+                    };
+                    validated.push((label, rows));
+                }
+            }
+            if !validated.is_empty() {
+                let fig = shoal::report::figures::validation(
+                    &validated,
+                    "Validation during training against wall time",
+                );
+                let files = shoal::report::plot::save(&fig, &dir.join("validation"))
+                    .map_err(|e| InputError::new(format!("{}: cannot write: {e}", dir.display())))?;
+                for f in files {
+                    println!("wrote {}", f.display());
+                }
             }
             Ok(())
         }
@@ -433,7 +473,44 @@ fn train(a: TrainArgs) -> Result<(), InputError> {
         }),
         sets: a.set.clone(),
     };
-    let mut cfg = Config::resolve(file.as_deref(), &overrides)?;
+    // The main job (no --config, no --resume) trains what its device can teach: the
+    // massively parallel default (Table 3, 4096 environments) on a GPU, the CPU recipe on a CPU.
+    let (base, origin) = match &file {
+        Some(p) => (Config::from_file(p)?, p.display().to_string()),
+        None => match shoal::gpu::device::open(device)? {
+            shoal::gpu::device::Opened::Cpu => {
+                let cfg = Config::embedded_main_cpu();
+                println!(
+                    "main job on the CPU (no GPU adapter, or --device cpu): the CPU recipe, configs/main_cpu.toml (approach-1 recipe: {} envs, extended observation, V_d {} m/s, {:?} networks, {} min, best checkpoint on validation); on a GPU it trains configs/default.toml (Table 3, 4096 envs)",
+                    cfg.envs, cfg.env.desired_speed, cfg.train.td3.hidden, cfg.train.minutes
+                );
+                (cfg, "<embedded configs/main_cpu.toml>".to_string())
+            }
+            shoal::gpu::device::Opened::Wgpu(_) => {
+                println!(
+                    "main job on a GPU: the massively parallel default, configs/default.toml (Table 3, {} envs)",
+                    Config::embedded().envs
+                );
+                (Config::embedded(), "<embedded default>".to_string())
+            }
+        },
+    };
+    let mut cfg = Config::resolve_over(base.clone(), &origin, &overrides)?;
+    // `--envs N` keeps the recipe's update-to-data ratio: updates per batched step scale with the
+    // batch, unless --set gives them.
+    let ups_set = a.set.iter().any(|s| s.trim_start().starts_with("train.updates_per_step"));
+    if cfg.envs != base.envs && !ups_set {
+        let scaled = (base.train.updates_per_step as f64 * cfg.envs as f64 / base.envs as f64)
+            .round()
+            .max(1.0) as u32;
+        if scaled != cfg.train.updates_per_step {
+            eprintln!(
+                "train: --envs {} (the recipe has {}): {} updates per batched step instead of {}, the recipe's updates per transition (--set train.updates_per_step=K to choose)",
+                cfg.envs, base.envs, scaled, cfg.train.updates_per_step
+            );
+            cfg.train.updates_per_step = scaled;
+        }
+    }
     if let Some(s) = a.steps {
         cfg.train.steps = s;
     }
@@ -463,6 +540,12 @@ fn train(a: TrainArgs) -> Result<(), InputError> {
             ""
         }
     );
+    if summary.evaluated_step != summary.steps {
+        println!(
+            "evaluated: the checkpoint of step {} (the best on validation; checkpoints/best)",
+            summary.evaluated_step
+        );
+    }
     println!("{}", summary.eval);
     println!("run directory: {}", summary.run_dir.display());
     Ok(())
