@@ -1000,7 +1000,11 @@ impl Config {
     }
 
     /// [`Config::resolve`] over the configuration `cfg` read from `origin` (named in errors).
-    pub fn resolve_over(mut cfg: Config, origin: &str, o: &Overrides) -> Result<Config, InputError> {
+    pub fn resolve_over(
+        mut cfg: Config,
+        origin: &str,
+        o: &Overrides,
+    ) -> Result<Config, InputError> {
         if let Some(v) = o.seed {
             cfg.seed = v;
         }
@@ -1296,7 +1300,10 @@ mod tests {
     #[test]
     fn the_embedded_cpu_recipe_is_the_file_and_validates_with_a_time_budget() {
         let cpu = Config::embedded_main_cpu();
-        assert_eq!(cpu, Config::from_file(Path::new("configs/main_cpu.toml")).unwrap());
+        assert_eq!(
+            cpu,
+            Config::from_file(Path::new("configs/main_cpu.toml")).unwrap()
+        );
         assert!(cpu.validate().is_ok());
         assert!(cpu.train.minutes > 0.0 && cpu.train.minutes <= 30.0);
         assert!(cpu.train.validate_episodes > 0);

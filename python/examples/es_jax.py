@@ -27,7 +27,7 @@ HORIZON = 200
 
 def make_env(n, seed):
     return shoal.FormationVecEnv(num_envs=n, seed=seed, set={
-        "obstacles.count": 0, "obstacles.on_path": 0, "env.max_steps": HORIZON,
+        "obstacles.on_path": 0, "obstacles.count": 0, "env.max_steps": HORIZON,
         "observation": "extended", "env.desired_speed": 2.0})
 
 

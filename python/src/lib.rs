@@ -130,7 +130,11 @@ impl BatchedEnvCore {
     /// Starts every row afresh; with `seed`, rebuilds the batch keyed by that seed (so the same
     /// seed gives the same episodes). Returns the observations, `num_envs × obs_row`.
     #[pyo3(signature = (seed=None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         match seed {
             Some(s) if s != self.cfg.seed => {
                 let mut cfg = self.cfg.clone();
@@ -283,7 +287,8 @@ impl PolicyCore {
     #[new]
     fn new(dir: PathBuf) -> PyResult<Self> {
         let device = burn::tensor::Device::flex();
-        let policy = shoal::learn::policy::load_as(&dir, &device, "Policy.load").map_err(value_error)?;
+        let policy =
+            shoal::learn::policy::load_as(&dir, &device, "Policy.load").map_err(value_error)?;
         Ok(PolicyCore { policy, device })
     }
 

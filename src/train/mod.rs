@@ -309,7 +309,10 @@ impl<'a> Session<'a> {
                 ("val/success_rate", m.success_rate.value),
                 ("val/collision_rate", m.collision_rate.value),
                 ("val/formation_dist_rmse_m", m.formation_dist_rmse_m.value),
-                ("val/formation_angle_rmse_deg", m.formation_angle_rmse_deg.value),
+                (
+                    "val/formation_angle_rmse_deg",
+                    m.formation_angle_rmse_deg.value,
+                ),
             ],
         )?;
         self.log.newline();
@@ -465,7 +468,10 @@ impl<'a> Session<'a> {
         let mut evaluated_step = steps;
         if let Some(best) = self.validator.as_ref().and_then(|v| v.best()) {
             if best.step != steps {
-                let ck = self.run_dir.join("checkpoints").join(format!("step_{}", best.step));
+                let ck = self
+                    .run_dir
+                    .join("checkpoints")
+                    .join(format!("step_{}", best.step));
                 for (r, a) in agents.iter_mut().enumerate() {
                     a.load(&ck.join(crate::config::ROLES[r]))
                         .map_err(|e| InputError::new(format!("{}: {e}", ck.display())))?;
@@ -476,7 +482,11 @@ impl<'a> Session<'a> {
         if !self.opts.quiet && t.eval_episodes > 0 {
             eprintln!(
                 "train: evaluating the deterministic policy of step {evaluated_step}{} on {} episodes (Ctrl-C stops)",
-                if evaluated_step == steps { "" } else { " (the best on validation)" },
+                if evaluated_step == steps {
+                    ""
+                } else {
+                    " (the best on validation)"
+                },
                 t.eval_episodes
             );
         }

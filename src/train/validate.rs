@@ -82,13 +82,21 @@ impl Validator {
     /// The run's validator, `None` with `train.validate_episodes = 0`. For a resumed run (logs
     /// already cut back to `start_step`) the best so far is re-read from `validation.csv` and
     /// `checkpoints/best` pointed at it again.
-    pub fn open(cfg: &Config, run_dir: &Path, start_step: u64) -> Result<Option<Validator>, InputError> {
+    pub fn open(
+        cfg: &Config,
+        run_dir: &Path,
+        start_step: u64,
+    ) -> Result<Option<Validator>, InputError> {
         let episodes = cfg.train.validate_episodes as usize;
         if episodes == 0 {
             return Ok(None);
         }
         let csv = run_dir.join(VALIDATION_CSV);
-        let rows = if start_step > 0 { read(&csv)? } else { Vec::new() };
+        let rows = if start_step > 0 {
+            read(&csv)?
+        } else {
+            Vec::new()
+        };
         let max_dist_rmse = cfg.train.validate_max_dist_rmse as f64;
         let best = best_of(&rows, max_dist_rmse);
         let pointer = run_dir.join("checkpoints").join(BEST);
@@ -234,7 +242,12 @@ mod tests {
         // Before any checkpoint is in formation: the closest formation.
         assert_eq!(best_of(&rows[..1], 3.0).unwrap().step, 1);
         let nan = row(7, 1.0, f64::NAN);
-        assert_eq!(best_of(&[nan.clone(), row(8, 0.1, 90.0)], 3.0).unwrap().step, 8);
+        assert_eq!(
+            best_of(&[nan.clone(), row(8, 0.1, 90.0)], 3.0)
+                .unwrap()
+                .step,
+            8
+        );
         assert_eq!(best_of(&[nan], 3.0).unwrap().step, 7);
         assert_eq!(best_of(&[], 3.0), None);
     }
@@ -250,7 +263,12 @@ mod tests {
         std::fs::write(&f, format!("{HEADER}\n10,1.5,320,0.5,0.1,2,3,1\n")).unwrap();
         assert_eq!(
             read(&f).unwrap(),
-            vec![Row { step: 10, wall_s: 1.5, success: 0.5, dist_rmse: 2.0 }]
+            vec![Row {
+                step: 10,
+                wall_s: 1.5,
+                success: 0.5,
+                dist_rmse: 2.0
+            }]
         );
         std::fs::remove_dir_all(&d).unwrap();
     }

@@ -408,8 +408,9 @@ fn run(cli: Cli) -> Result<(), InputError> {
                 } else {
                     dir.join("training")
                 };
-                let files = shoal::report::plot::save(&fig, &stem)
-                    .map_err(|e| InputError::new(format!("{}: cannot write: {e}", dir.display())))?;
+                let files = shoal::report::plot::save(&fig, &stem).map_err(|e| {
+                    InputError::new(format!("{}: cannot write: {e}", dir.display()))
+                })?;
                 for f in files {
                     println!("wrote {}", f.display());
                 }
@@ -429,8 +430,10 @@ fn run(cli: Cli) -> Result<(), InputError> {
                     &validated,
                     "Validation during training against wall time",
                 );
-                let files = shoal::report::plot::save(&fig, &dir.join("validation"))
-                    .map_err(|e| InputError::new(format!("{}: cannot write: {e}", dir.display())))?;
+                let files =
+                    shoal::report::plot::save(&fig, &dir.join("validation")).map_err(|e| {
+                        InputError::new(format!("{}: cannot write: {e}", dir.display()))
+                    })?;
                 for f in files {
                     println!("wrote {}", f.display());
                 }
@@ -498,7 +501,10 @@ fn train(a: TrainArgs) -> Result<(), InputError> {
     let mut cfg = Config::resolve_over(base.clone(), &origin, &overrides)?;
     // `--envs N` keeps the recipe's update-to-data ratio: updates per batched step scale with the
     // batch, unless --set gives them.
-    let ups_set = a.set.iter().any(|s| s.trim_start().starts_with("train.updates_per_step"));
+    let ups_set = a
+        .set
+        .iter()
+        .any(|s| s.trim_start().starts_with("train.updates_per_step"));
     if cfg.envs != base.envs && !ups_set {
         let scaled = (base.train.updates_per_step as f64 * cfg.envs as f64 / base.envs as f64)
             .round()

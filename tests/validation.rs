@@ -1,0 +1,251 @@
+//! Model selection during training (`train.validate_episodes`): one validation row per checkpoint,
+//! `checkpoints/best` naming the best-ranked step, the final evaluation of that checkpoint,
+//! `trainer eval`/`export` of the run loading it, a resume that re-reads it; and the main job's
+//! device-dependent recipe with `--envs` keeping the updates per transition.
+
+mod common;
+
+use common::{TempDir, stderr, trainer};
+use shoal::train::validate::{self, Row};
+
+const TINY: &str = "envs = 4\nobservation = \"extended\"\n[env]\nmax_steps = 40\n[train]\nsteps = 120\nlearning_starts = 64\nlog_every = 20\ncheckpoint_every = 30\nvalidate_episodes = 6\nvalidate_max_dist_rmse = 1000.0\neval_episodes = 4\n[train.td3]\nhidden = [16, 16]\nbatch_size = 32\n";
+
+fn train(
+    dir: &std::path::Path,
+    config: &str,
+    extra: &[&str],
+) -> (std::path::PathBuf, std::process::Output) {
+    let cfg = dir.join("c.toml");
+    std::fs::write(&cfg, config).unwrap();
+    let runs = dir.join("runs");
+    let mut args = vec![
+        "train",
+        "--device",
+        "cpu",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        runs.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = trainer(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = std::fs::read_dir(&runs)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    (run, o)
+}
+
+fn best_step(run: &std::path::Path) -> u64 {
+    let text = std::fs::read_to_string(run.join("checkpoints/best")).unwrap();
+    text.trim().strip_prefix("step_").unwrap().parse().unwrap()
+}
+
+#[test]
+fn every_checkpoint_is_validated_and_the_best_is_evaluated_and_loaded() {
+    let dir = TempDir::new("val-best");
+    let (run, o) = train(&dir, TINY, &[]);
+    let rows = validate::read(&run.join("validation.csv")).unwrap();
+    // Checkpoints at 30, 60, 90 and 120: one row each, wall time increasing.
+    assert_eq!(
+        rows.iter().map(|r| r.step).collect::<Vec<_>>(),
+        vec![30, 60, 90, 120]
+    );
+    assert!(rows.windows(2).all(|w| w[1].wall_s >= w[0].wall_s));
+    let best = validate::best_of(&rows, 1000.0).unwrap();
+    assert_eq!(best_step(&run), best.step);
+    // The `best` column marks each new best, the last marked being the pointer's.
+    let text = std::fs::read_to_string(run.join("validation.csv")).unwrap();
+    let marked: Vec<u64> = text
+        .lines()
+        .skip(1)
+        .filter(|l| l.ends_with(",1"))
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(*marked.last().unwrap(), best.step);
+    let out = String::from_utf8_lossy(&o.stdout);
+    if best.step != 120 {
+        assert!(
+            out.contains(&format!("the checkpoint of step {}", best.step)),
+            "{out}"
+        );
+    }
+    // trainer eval of the run directory evaluates the same checkpoint as eval of step_<best>.
+    let ck = run.join(format!("checkpoints/step_{}", best.step));
+    let a = trainer(&[
+        "eval",
+        "--policy",
+        run.to_str().unwrap(),
+        "--episodes",
+        "6",
+        "--json",
+    ]);
+    let b = trainer(&[
+        "eval",
+        "--policy",
+        ck.to_str().unwrap(),
+        "--episodes",
+        "6",
+        "--json",
+    ]);
+    assert!(a.status.success() && b.status.success(), "{}", stderr(&a));
+    let ja: serde_json::Value = serde_json::from_slice(&a.stdout).unwrap();
+    let jb: serde_json::Value = serde_json::from_slice(&b.stdout).unwrap();
+    assert_eq!(ja["success_rate"], jb["success_rate"]);
+    assert_eq!(ja["mean_return"], jb["mean_return"]);
+}
+
+#[test]
+fn a_resumed_run_cuts_the_validation_log_back_and_keeps_its_best() {
+    let dir = TempDir::new("val-resume");
+    let (run, _) = train(&dir, TINY, &[]);
+    // Pretend the run was killed after step 60: later checkpoints and rows are gone.
+    std::fs::write(run.join("checkpoints/latest"), "step_60").unwrap();
+    for s in [90, 120] {
+        std::fs::remove_dir_all(run.join(format!("checkpoints/step_{s}"))).unwrap();
+    }
+    let o = trainer(&[
+        "train",
+        "--device",
+        "cpu",
+        "--resume",
+        run.to_str().unwrap(),
+        "--steps",
+        "150",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = validate::read(&run.join("validation.csv")).unwrap();
+    assert_eq!(
+        rows.iter().map(|r| r.step).collect::<Vec<_>>(),
+        vec![30, 60, 90, 120, 150]
+    );
+    // Rows 90 and 120 are this invocation's, wall time continuing from step 60's.
+    assert!(rows[2].wall_s >= rows[1].wall_s);
+    assert_eq!(
+        best_step(&run),
+        validate::best_of(&rows, 1000.0).unwrap().step
+    );
+    assert!(
+        run.join(format!("checkpoints/step_{}", best_step(&run)))
+            .is_dir()
+    );
+}
+
+#[test]
+fn the_best_needs_the_followers_in_formation() {
+    let far = Row {
+        step: 1,
+        wall_s: 1.0,
+        success: 0.9,
+        dist_rmse: 150.0,
+    };
+    let near = Row {
+        step: 2,
+        wall_s: 2.0,
+        success: 0.4,
+        dist_rmse: 2.0,
+    };
+    assert!(near.beats(&far, 3.0) && !far.beats(&near, 3.0));
+    assert!(
+        far.beats(&near, 200.0),
+        "with a loose limit success decides"
+    );
+}
+
+#[test]
+fn plot_draws_validation_against_wall_time_for_runs_that_validated() {
+    let dir = TempDir::new("val-plot");
+    let (run, _) = train(&dir, TINY, &[]);
+    let out = dir.join("figs");
+    let o = trainer(&[
+        "plot",
+        "--run",
+        run.to_str().unwrap(),
+        "--run",
+        run.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let svg = std::fs::read_to_string(out.join("validation.svg")).unwrap();
+    assert!(
+        svg.contains("Validation success") && svg.contains("95 %"),
+        "{}",
+        &svg[..200.min(svg.len())]
+    );
+    assert!(out.join("validation.png").exists());
+}
+
+#[test]
+fn envs_away_from_the_recipe_scale_updates_per_step_unless_set() {
+    let dir = TempDir::new("val-utd");
+    let cfg = TINY.replace("steps = 120\n", "steps = 2\nupdates_per_step = 3\n");
+    let (run, o) = train(&dir, &cfg, &["--envs", "8"]);
+    assert!(
+        stderr(&o).contains("6 updates per batched step instead of 3"),
+        "{}",
+        stderr(&o)
+    );
+    let toml = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(toml.contains("updates_per_step = 6"), "{toml}");
+    let dir = TempDir::new("val-utd-set");
+    let (run, o) = train(
+        &dir,
+        &cfg,
+        &["--envs", "8", "--set", "train.updates_per_step=2"],
+    );
+    assert!(
+        !stderr(&o).contains("updates per batched step instead"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(
+        std::fs::read_to_string(run.join("config.toml"))
+            .unwrap()
+            .contains("updates_per_step = 2")
+    );
+}
+
+#[test]
+fn the_main_job_on_the_cpu_trains_the_cpu_recipe_and_says_so_first() {
+    let dir = TempDir::new("val-main");
+    let runs = dir.join("runs");
+    let o = trainer(&[
+        "--device",
+        "cpu",
+        "--minutes",
+        "0.01",
+        "--set",
+        "train.eval_episodes=8",
+        "--out",
+        runs.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.lines()
+            .next()
+            .unwrap()
+            .starts_with("main job on the CPU"),
+        "{out}"
+    );
+    let run = std::fs::read_dir(&runs)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let cfg = shoal::config::Config::from_file(&run.join("config.toml")).unwrap();
+    let mut want = shoal::config::Config::embedded_main_cpu();
+    want.train.minutes = 0.01;
+    want.train.steps = 1_000_000_000;
+    want.train.eval_episodes = 8;
+    assert_eq!(cfg, want);
+    // A config file is what it says, on any device: no recipe line.
+    let dir = TempDir::new("val-main-cfg");
+    let (_, o) = train(&dir, TINY, &["--steps", "2"]);
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("main job"));
+}
