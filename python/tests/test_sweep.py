@@ -176,3 +176,33 @@ def test_the_slurm_script_runs_the_same_trials_and_bad_specs_name_the_key(tmp_pa
     r = subprocess.run([sys.executable, "-m", "shoal.sweep", "--spec", str(bad)], capture_output=True,
                        text=True)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "bad.toml" in r.stderr
+
+
+def test_asha_early_stopping_ends_every_trial_as_done_or_stopped(trainer, tmp_path):
+    spec = write_spec(tmp_path, 0.1, name="asha", asha=True)
+    p = start(spec, trainer)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    ts = trials(tmp_path / "runs" / "sweeps" / "asha")
+    assert len(ts) == 2 and {t["status"] for t in ts.values()} <= {"done", "stopped"}
+    # A stopped trial is final: the next invocation runs nothing.
+    n = len(launches(tmp_path / "runs" / "sweeps" / "asha"))
+    p = start(spec, trainer)
+    p.communicate(timeout=120)
+    assert p.returncode == 0 and len(launches(tmp_path / "runs" / "sweeps" / "asha")) == n
+
+
+def test_random_search_draws_the_same_points_for_the_same_search_seed(tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY)
+    spec = tmp_path / "r.toml"
+    spec.write_text('[sweep]\nconfig = "tiny.toml"\nsearch = "random"\nsamples = 3\n[space]\n'
+                    '"train.ou_sigma" = { uniform = [0.1, 0.3] }\n'
+                    '"train.td3.actor_lr" = { loguniform = [1e-4, 1e-3] }\n'
+                    '"train.td3.hidden" = { choice = [[16, 16], [32, 32]] }\n'
+                    '"train.td3.critic_lr" = { grid = [1e-3, 3e-4] }\n')
+    a = sw.points(sw.load_spec(spec, trainer="/bin/true"))
+    b = sw.points(sw.load_spec(spec, trainer="/bin/true"))
+    assert a == b and len(a) == 6
+    assert all(0.1 <= p["train.ou_sigma"] <= 0.3 and 1e-4 <= p["train.td3.actor_lr"] <= 1e-3 for p in a)
+    assert {p["train.td3.critic_lr"] for p in a} == {1e-3, 3e-4}
+    assert len({sw.trial_id(sw.load_spec(spec, trainer="/bin/true"), p) for p in a}) == 6

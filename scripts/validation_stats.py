@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""Reads the validation.csv of one or more runs (train.validate_episodes) and prints, per run:
+the wall time and step at which validation success first reached 90 % and 95 %, the best
+checkpoint (checkpoints/best), and the stability after convergence: for consecutive checkpoints
+from the first one at ≥ 90 % on, the largest and the median |Δ success| in points and the share of
+pairs within ±5 points (issue 13, item 5). Stdlib only; one JSON object with --json.
+
+    python3 scripts/validation_stats.py RUN [RUN ...] [--json]
+"""
+import json
+import pathlib
+import statistics
+import sys
+
+
+def rows(run):
+    lines = (pathlib.Path(run) / "validation.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    return [dict(zip(head, map(float, l.split(",")))) for l in lines[1:] if l]
+
+
+def stats(run):
+    r = rows(run)
+    out = {"run": str(run), "checkpoints": len(r)}
+    for level in (0.90, 0.95):
+        hit = next((x for x in r if x["success_rate"] >= level), None)
+        out[f"first_{int(level * 100)}"] = None if hit is None else {
+            "step": int(hit["step"]), "minutes": round(hit["wall_s"] / 60, 2)}
+    best = (pathlib.Path(run) / "checkpoints" / "best")
+    if best.exists():
+        step = int(best.read_text().strip().removeprefix("step_"))
+        b = next(x for x in r if int(x["step"]) == step)
+        out["best"] = {"step": step, "minutes": round(b["wall_s"] / 60, 2),
+                       "success": b["success_rate"], "dist_rmse_m": b["formation_dist_rmse_m"]}
+    start = next((i for i, x in enumerate(r) if x["success_rate"] >= 0.90), None)
+    if start is not None and len(r) - start >= 2:
+        d = [abs(r[i + 1]["success_rate"] - r[i]["success_rate"]) * 100 for i in range(start, len(r) - 1)]
+        out["after_90"] = {"pairs": len(d), "max_abs_delta_points": round(max(d), 2),
+                           "median_abs_delta_points": round(statistics.median(d), 2),
+                           "share_within_5_points": round(sum(x <= 5 for x in d) / len(d), 3),
+                           "min_success": min(x["success_rate"] for x in r[start:])}
+    return out
+
+
+def main(argv):
+    js = "--json" in argv
+    runs = [a for a in argv if a != "--json"]
+    if not runs:
+        print(__doc__, file=sys.stderr)
+        return 2
+    res = [stats(r) for r in runs]
+    if js:
+        print(json.dumps(res, indent=1))
+        return 0
+    for s in res:
+        f90, f95 = s["first_90"], s["first_95"]
+        fmt = lambda f: "never" if f is None else f"step {f['step']} ({f['minutes']} min)"
+        print(f"{s['run']}: {s['checkpoints']} checkpoints; ≥90 % first at {fmt(f90)}, ≥95 % at {fmt(f95)}")
+        if "best" in s:
+            b = s["best"]
+            print(f"  best: step {b['step']} ({b['minutes']} min): {100 * b['success']:.1f} %, {b['dist_rmse_m']:.2f} m")
+        if "after_90" in s:
+            a = s["after_90"]
+            print(f"  after first ≥90 %: {a['pairs']} consecutive pairs, |Δ| max {a['max_abs_delta_points']} / "
+                  f"median {a['median_abs_delta_points']} points, {100 * a['share_within_5_points']:.0f} % within ±5, "
+                  f"lowest {100 * a['min_success']:.1f} %")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
