@@ -436,8 +436,9 @@ def evaluate(spec, runs):
         except FileNotFoundError:
             per_run[r] = None
     if len(runs) == 1:
-        across = {k: {"iqm": v["value"], "ci95": v["ci95"], "per_seed": [v["value"]]}
-                  for k, v in ev.items() if isinstance(v, dict) and "value" in v}
+        # One seed: its estimates, each `name` with `name_ci95` (the interval over episodes).
+        across = {k: {"iqm": v, "ci95": ev[f"{k}_ci95"], "per_seed": [v]}
+                  for k, v in ev.items() if f"{k}_ci95" in ev}
     else:
         across = ev["across_seeds"]
     return {"across_seeds": across, "run_eval": per_run, "episodes": spec["eval_episodes"],

@@ -206,3 +206,16 @@ def test_random_search_draws_the_same_points_for_the_same_search_seed(tmp_path):
     assert all(0.1 <= p["train.ou_sigma"] <= 0.3 and 1e-4 <= p["train.td3.actor_lr"] <= 1e-3 for p in a)
     assert {p["train.td3.critic_lr"] for p in a} == {1e-3, 3e-4}
     assert len({sw.trial_id(sw.load_spec(spec, trainer="/bin/true"), p) for p in a}) == 6
+
+
+def test_a_one_seed_trial_reports_its_estimates_with_their_episode_intervals(trainer, tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY)
+    spec = tmp_path / "one.toml"
+    spec.write_text('[sweep]\nname = "one"\nconfig = "tiny.toml"\nseeds = [3]\nminutes = 0.02\n'
+                    'eval_episodes = 8\n')
+    s = sw.load_spec(spec, out=tmp_path / "store", trainer=trainer)
+    assert sw.points(s) == [{}]
+    res = sw.run_trial(s, sw.trial_id(s, {}), {})
+    a = res["across_seeds"]["success_rate"]
+    assert a["per_seed"] == [a["iqm"]] and a["ci95"][0] <= a["iqm"] <= a["ci95"][1]
+    assert sw.read_trial(s, sw.trial_id(s, {}))["status"] == "done"
