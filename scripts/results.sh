@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates the evaluation tables and figures of docs/RESULTS.md from the shipped policies:
 # learned vs baseline, both approaches, nominal / current / delay + navigation error, over N random
-# episodes each (default 1000), plus the paper's scenario registry with figures.
+# episodes each (default 1000), plus the paper's scenario registry with figures and the stress
+# registry (scenarios/stress.toml).
 #   bash scripts/results.sh [EPISODES]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,6 +29,9 @@ for a in 1 2; do
   for ctl in learned baseline; do
     sel=(--approach "$a"); [ "$ctl" = baseline ] && sel+=(--baseline)
     "$T" eval "${sel[@]}" --scenario all --json > "$OUT/a${a}_scenarios_${ctl}.json"
+    # The stress registry (scenarios/stress.toml): situations training never poses.
+    mkdir -p "$OUT/stress"
+    "$T" eval "${sel[@]}" --scenarios scenarios/stress.toml --json > "$OUT/stress/a${a}_${ctl}.json"
   done
 done
 # Figures (kept small: trajectories of the learned policies, states for one scenario each, the
@@ -39,9 +43,12 @@ for g in fig9 fig10 fig11 fig17 fig19 five_vehicles; do
 done
 "$T" eval --approach 2 --scenario fig15 --plots "$F/approach2" > /dev/null
 "$T" eval --approach 1 --baseline --scenario fig11 --plots "$F/baseline" > /dev/null
+"$T" eval --approach 1 --scenarios scenarios/stress.toml --plots "$F/stress" > /dev/null
+find "$F/stress" -type f ! -name 'wall_narrow_gap_learned_trajectory.png' ! -name 'dense_field_learned_trajectory.png' -delete
 find "$F" -name '*_trace.csv' -delete
 find "$F" -name '*_states.*' ! -name 'obstacles_1_*' ! -name 'approach2_1_*' -delete
 "$T" plot --run policies/approach1 --out "$F/approach1" > /dev/null
 "$T" plot --run policies/approach2 --out "$F/approach2" > /dev/null
 du -sh "$F"
 python3 scripts/results_table.py "$OUT"
+python3 scripts/stress_table.py "$OUT/stress"

@@ -599,7 +599,9 @@ pub struct CurrentConfig {
     pub enabled: bool,
     /// Speed bounds `[min, max]`, m/s (default: [0.0, 0.3])
     pub speed_range: [f32; 2],
-    /// Direction bounds `[min, max]` the current flows toward, degrees counter-clockwise from +x (default: [80.0, 140.0])
+    /// Direction bounds `[min, max]` the current flows toward, degrees counter-clockwise from +x;
+    /// the default is the paper's 80–140° read as Fossen's β_c, clockwise from north (MODEL.md)
+    /// (default: [-50.0, 10.0])
     pub direction_range_deg: [f32; 2],
     /// Correlation time of both processes, s (default: 60.0)
     pub time_constant: f32,
@@ -614,7 +616,7 @@ impl Default for CurrentConfig {
         CurrentConfig {
             enabled: false,
             speed_range: [0.0, 0.3],
-            direction_range_deg: [80.0, 140.0],
+            direction_range_deg: [-50.0, 10.0],
             time_constant: 60.0,
             speed_sigma: 0.05,
             direction_sigma_deg: 10.0,
