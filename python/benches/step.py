@@ -3,7 +3,7 @@
 (default 4096), against `trainer bench --device cpu` on the same machine and config, measured in
 the same run, alternating (Rust, Python, Rust, Python, ...) so that both see the same load.
 
-    python python/bench_step.py [--envs 4096] [--secs 5] [--rounds 3] [--trainer PATH]
+    python python/benches/step.py [--envs 4096] [--secs 5] [--rounds 3] [--trainer PATH]
 
 Both step the CPU reference on every core with a few pre-drawn batches of uniform random actions;
 Python adds the array copies across the boundary and the per-vehicle observation views (the array
@@ -21,7 +21,7 @@ import numpy as np
 
 import shoal
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def python_rate(n, secs, dict_actions):

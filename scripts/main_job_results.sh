@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Evidence for the main job's CPU recipe over seeds (issue 13, item 7), from the store of
+# `python -m shoal.sweep --spec sweeps/main_cpu_seeds.toml` (default runs/sweeps/main_cpu_seeds):
+# copies each seed's small files (config.toml, metrics.csv, validation.csv, eval.json,
+# summary.json) and the sweep's trial.json / launches.jsonl into docs/results/main_cpu/, evaluates
+# the seeds together on 1 000 random episodes with and without current and on the paper's
+# obstacle-free scenarios (IQM and bootstrap interval across seeds), prints the validation
+# statistics and draws validation success against wall time (docs/figures/main_cpu/).
+#   bash scripts/main_job_results.sh [STORE]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+STORE=${1:-runs/sweeps/main_cpu_seeds}
+export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/shoal-target}
+T=${SHOAL_TRAINER:-$CARGO_TARGET_DIR/release/trainer}
+OUT=docs/results/main_cpu
+FIG=docs/figures/main_cpu
+mkdir -p "$OUT" "$FIG"
+trial=$(ls -d "$STORE"/trials/*/ | head -1)
+cp "$trial/trial.json" "$STORE/launches.jsonl" "$OUT/"
+runs=()
+for sd in "$trial"/seed_*; do
+  run=$(ls -d "$sd"/approach* | tail -1)
+  runs+=("$run")
+  dst="$OUT/$(basename "$sd")"
+  mkdir -p "$dst"
+  cp "$run"/{config.toml,metrics.csv,validation.csv,eval.json,summary.json} "$dst/"
+  cat "$run/checkpoints/best" > "$dst/best_checkpoint.txt"
+done
+pol=(); for r in "${runs[@]}"; do pol+=(--policy "$r"); done
+"$T" eval "${pol[@]}" --episodes 1000 --json > "$OUT/eval_across_seeds_nominal.json"
+"$T" eval "${pol[@]}" --episodes 1000 --current --set "current.direction_range_deg=[-50.0, 10.0]" --json > "$OUT/eval_across_seeds_current.json"
+"$T" eval "${pol[@]}" --scenario obstacle_free --json > "$OUT/eval_across_seeds_obstacle_free.json"
+"$T" eval "${pol[@]}" --scenarios scenarios/stress.toml --json > "$OUT/eval_across_seeds_stress.json"
+"$T" eval "${pol[@]}" --episodes 1000 > "$OUT/eval_across_seeds_nominal.txt"
+python3 scripts/validation_stats.py "${runs[@]}" | tee "$OUT/validation_stats.txt"
+python3 scripts/validation_stats.py "${runs[@]}" --json > "$OUT/validation_stats.json"
+"$T" plot "${runs[@]/#/--run=}" --out "$FIG" > /dev/null
+find "$FIG" -name 'training_*' -delete
+ls "$FIG"
