@@ -27,7 +27,8 @@ Spec (TOML; every key in ``[sweep]`` but ``config`` optional)::
     search_seed = 0
     max_concurrent = 1                 # trials at once
     cpus_per_seed = 1                  # Ray resources of a trial: cpus_per_seed × len(seeds)
-    parallel_seeds = true              # a trial's seeds train at once (false: one after another)
+    parallel_seeds = true              # a trial's seeds train at once (false: one after another;
+                                       # then ASHA sees a trial only once its last seed trains)
     eval_episodes = 1000               # trainer eval of the trial's seeds on the same episodes
     eval_seed = 20261212
     metric = "success_rate"            # which across-seed IQM ranks the trials
