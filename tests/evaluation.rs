@@ -529,7 +529,11 @@ fn a_scenario_current_is_centred_on_its_mean_and_switches_the_disturbances_on() 
     assert!((mid - 0.2).abs() < 1e-6, "{:?}", c.current.speed_range);
     let dmid = 0.5 * (c.current.direction_range_deg[0] + c.current.direction_range_deg[1]);
     // The paper's 120° clockwise from north: −30° counter-clockwise from east (MODEL.md).
-    assert!((dmid - (-30.0)).abs() < 1e-4, "{:?}", c.current.direction_range_deg);
+    assert!(
+        (dmid - (-30.0)).abs() < 1e-4,
+        "{:?}",
+        c.current.direction_range_deg
+    );
     let d = &scenario::named("delay_nav").unwrap()[0];
     let c = d.config(&cfg, "registry").unwrap();
     assert!(c.delay.enabled && c.nav_error.enabled && !c.current.enabled);

@@ -28,6 +28,13 @@ const REWARD_TOL: f32 = 1e-4;
 const RETURN_TOL: f32 = 2e-4;
 /// Box–Muller through WGSL `log`/`cos`: a few ULP of a value of order 1.
 const NORMAL_TOL: f32 = 1e-5;
+/// Approach 2's extended leader observation holds the circumcircle of the three vehicles (centre
+/// in the leader's frame and radius, over the sonar range). For a nearly collinear formation the
+/// circumcircle is ill-conditioned: its centre moves by (R / side)² times a position's ULPs, so a
+/// 360 m circle over 25–50 m sides turns a few ULP of the positions into a relative difference of
+X
+/// These three elements get a relative tolerance of 1e-4: still 100× below a 1 % error.
+const CIRCUMCIRCLE_REL_TOL: f32 = 1e-4;
 
 fn close(a: f32, b: f32, abs: f32, rel: f32) -> bool {
     let d = (a - b).abs();
@@ -91,7 +98,37 @@ fn assert_rows(step: u32, cpu: &[RowState], gpu: &[RowState]) {
     }
 }
 
-fn assert_outputs(step: u32, c: &StepOutput, g: &StepOutput) {
+/// Observations: `circumcircle` are the indices within a row of `row` values that hold the
+/// circumcircle (compared with [`CIRCUMCIRCLE_REL_TOL`]), the rest with the observation tolerance.
+fn assert_obs(
+    what: &str,
+    step: u32,
+    a: &[f32],
+    b: &[f32],
+    row: usize,
+    circumcircle: &std::ops::Range<usize>,
+) {
+    assert_eq!(a.len(), b.len(), "{what}: length");
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        let rel = if circumcircle.contains(&(i % row)) {
+            CIRCUMCIRCLE_REL_TOL
+        } else {
+            STATE_REL_TOL
+        };
+        assert!(
+            close(*x, *y, OBS_TOL, rel),
+            "{what} at step {step}, index {i}: CPU {x} vs WGSL {y}"
+        );
+    }
+}
+
+fn assert_outputs(
+    step: u32,
+    c: &StepOutput,
+    g: &StepOutput,
+    row: usize,
+    circumcircle: &std::ops::Range<usize>,
+) {
     assert_eq!(c.terminated, g.terminated, "terminated rows at step {step}");
     assert_eq!(c.truncated, g.truncated, "truncated rows at step {step}");
     assert_eq!(c.events, g.events, "event bits at step {step}");
@@ -99,15 +136,8 @@ fn assert_outputs(step: u32, c: &StepOutput, g: &StepOutput) {
         c.episode_length, g.episode_length,
         "episode lengths at step {step}"
     );
-    assert_slices("obs", step, &c.obs, &g.obs, OBS_TOL, STATE_REL_TOL);
-    assert_slices(
-        "final_obs",
-        step,
-        &c.final_obs,
-        &g.final_obs,
-        OBS_TOL,
-        STATE_REL_TOL,
-    );
+    assert_obs("obs", step, &c.obs, &g.obs, row, circumcircle);
+    assert_obs("final_obs", step, &c.final_obs, &g.final_obs, row, circumcircle);
     assert_slices(
         "reward",
         step,
@@ -220,6 +250,14 @@ fn equivalent(approach: u8, observation: ObservationKind) {
         STATE_REL_TOL,
     );
     let nveh = cfg.num_vehicles();
+    let p = cpu.params();
+    let row = p.obs_row;
+    // The leader's last three extended elements in approach 2: the circumcircle.
+    let circumcircle = if approach == 2 && observation == ObservationKind::Extended {
+        p.obs_offset[0] + p.obs_dim[0] - 3..p.obs_offset[0] + p.obs_dim[0]
+    } else {
+        0..0
+    };
     let mut actions = vec![0.0; n * nveh * 2];
     let (mut ends, mut terminations) = (0, 0);
     for k in 1..=200u32 {
@@ -234,7 +272,7 @@ fn equivalent(approach: u8, observation: ObservationKind) {
         let c = cpu.step(&actions).clone();
         gpu.step_host(&actions);
         let g = gpu.read_output();
-        assert_outputs(k, &c, &g);
+        assert_outputs(k, &c, &g, row, &circumcircle);
         assert_rows(k, cpu.rows(), &gpu.read_rows());
         ends += c
             .terminated
