@@ -31,8 +31,9 @@ const NORMAL_TOL: f32 = 1e-5;
 /// Approach 2's extended leader observation holds the circumcircle of the three vehicles (centre
 /// in the leader's frame and radius, over the sonar range). For a nearly collinear formation the
 /// circumcircle is ill-conditioned: its centre moves by (R / side)² times a position's ULPs, so a
-/// 360 m circle over 25–50 m sides turns a few ULP of the positions into a relative difference of
-X
+/// 360 m circle over 25–50 m sides turns a few ULP of the positions into differences up to 1.2e-4
+/// on values near 9, about 1.3e-5 relative (measured on lavapipe, seed 11, once the current's
+/// frame change had put such a formation into the run).
 /// These three elements get a relative tolerance of 1e-4: still 100× below a 1 % error.
 const CIRCUMCIRCLE_REL_TOL: f32 = 1e-4;
 
@@ -137,7 +138,14 @@ fn assert_outputs(
         "episode lengths at step {step}"
     );
     assert_obs("obs", step, &c.obs, &g.obs, row, circumcircle);
-    assert_obs("final_obs", step, &c.final_obs, &g.final_obs, row, circumcircle);
+    assert_obs(
+        "final_obs",
+        step,
+        &c.final_obs,
+        &g.final_obs,
+        row,
+        circumcircle,
+    );
     assert_slices(
         "reward",
         step,
