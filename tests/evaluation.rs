@@ -15,7 +15,7 @@ use shoal::learn::td3::Mlp;
 use shoal::sim::env::event;
 
 mod common;
-use common::{TempDir, assert_input_error, stderr, trainer};
+use common::{TempDir, assert_input_error, first_run, stderr, trainer};
 
 fn rec(events: u32, length: u32, path: f64, form: (f64, f64, u64)) -> EpisodeRecord {
     EpisodeRecord {
@@ -420,12 +420,7 @@ fn a_run_exports_to_a_policy_folder_that_eval_and_plot_accept() {
         runs.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let run_dir = std::fs::read_dir(&runs)
-        .unwrap()
-        .next()
-        .unwrap()
-        .unwrap()
-        .path();
+    let run_dir = first_run(&runs);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
             .unwrap();

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{TempDir, stderr, trainer};
+use common::{TempDir, first_run, stderr, trainer};
 use shoal::train::validate::{self, Row};
 
 const TINY: &str = "envs = 4\nobservation = \"extended\"\n[env]\nmax_steps = 40\n[train]\nsteps = 120\nlearning_starts = 64\nlog_every = 20\ncheckpoint_every = 30\nvalidate_episodes = 6\nvalidate_max_dist_rmse = 1000.0\neval_episodes = 4\n[train.td3]\nhidden = [16, 16]\nbatch_size = 32\n";
@@ -30,12 +30,7 @@ fn train(
     args.extend_from_slice(extra);
     let o = trainer(&args);
     assert!(o.status.success(), "{}", stderr(&o));
-    let run = std::fs::read_dir(&runs)
-        .unwrap()
-        .next()
-        .unwrap()
-        .unwrap()
-        .path();
+    let run = first_run(&runs);
     (run, o)
 }
 
@@ -232,12 +227,7 @@ fn the_main_job_on_the_cpu_trains_the_cpu_recipe_and_says_so_first() {
             .starts_with("main job on the CPU"),
         "{out}"
     );
-    let run = std::fs::read_dir(&runs)
-        .unwrap()
-        .next()
-        .unwrap()
-        .unwrap()
-        .path();
+    let run = first_run(&runs);
     let cfg = shoal::config::Config::from_file(&run.join("config.toml")).unwrap();
     let mut want = shoal::config::Config::embedded_main_cpu();
     want.train.minutes = 0.01;
@@ -248,4 +238,33 @@ fn the_main_job_on_the_cpu_trains_the_cpu_recipe_and_says_so_first() {
     let dir = TempDir::new("val-main-cfg");
     let (_, o) = train(&dir, TINY, &["--steps", "2"]);
     assert!(!String::from_utf8_lossy(&o.stdout).contains("main job"));
+}
+
+#[test]
+fn bad_validation_keys_are_one_line_naming_the_key_before_any_run_directory() {
+    let dir = TempDir::new("val-bad");
+    let cfg = dir.join("c.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let runs = dir.join("runs");
+    for (set, key) in [
+        ("train.validate_episodes=2000000", "train.validate_episodes"),
+        (
+            "train.validate_max_dist_rmse=-1.0",
+            "train.validate_max_dist_rmse",
+        ),
+    ] {
+        let o = trainer(&[
+            "train",
+            "--device",
+            "cpu",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            runs.to_str().unwrap(),
+            "--set",
+            set,
+        ]);
+        common::assert_input_error(&o, &[key]);
+        assert!(!runs.exists(), "no run directory on an input error");
+    }
 }

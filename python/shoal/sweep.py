@@ -64,6 +64,7 @@ import os
 import pathlib
 import random
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -324,7 +325,7 @@ def run_trial(spec, tid, point, report=None):
         # A run that died before its first checkpoint has nothing to resume: start again.
         for r in runs:
             if not (r / "checkpoints" / "latest").exists():
-                subprocess.run(["rm", "-rf", str(r)], check=False)
+                shutil.rmtree(r, ignore_errors=True)
         runs = [r for r in runs if r.exists()]
         if runs and _finished(runs[-1]):
             return None
@@ -376,9 +377,11 @@ def run_trial(spec, tid, point, report=None):
                 why = f"signal {-rc}" if rc < 0 else f"exit code {rc}"
                 _fail(spec, tid, state, f"seed {seed}: trainer ended with {why}: {tail[0][:300]}")
         # Across-seed validation at each checkpoint that every seed has reached, for ASHA.
+        if not report:
+            continue
         curves = [_validation(r[-1]) if (r := _run_dirs(d / f"seed_{s}")) else [] for s in order]
         k = min(len(c) for c in curves)
-        while report and reported < k:
+        while reported < k:
             vals = [c[reported] for c in curves]
             reported += 1
             report({"val_success": sum(vals) / len(vals), "checkpoints": reported})
@@ -397,15 +400,13 @@ def _finished(run):
 
 
 def _minutes_left(spec, run):
+    """The budget a killed run has left: the spec's minutes less the training wall time up to its
+    last validated checkpoint (`validation.csv`; the whole budget without one)."""
     try:
-        wall = json.loads((run / "summary.json").read_text()).get("wall_s", 0.0)
-    except (FileNotFoundError, json.JSONDecodeError):
+        rows = (run / "validation.csv").read_text().splitlines()[1:]
+    except FileNotFoundError:
         rows = []
-        try:
-            rows = (run / "validation.csv").read_text().splitlines()[1:]
-        except FileNotFoundError:
-            pass
-        wall = float(rows[-1].split(",")[1]) if rows else 0.0
+    wall = float(rows[-1].split(",")[1]) if rows else 0.0
     return max(spec["minutes"] - wall / 60.0, 0.05)
 
 
@@ -522,8 +523,9 @@ def sweep(spec, address=None, num_cpus=None, quiet=False):
 
 def _tune_dim(tune, d):
     kind, vals = next(iter(d.items()))
-    return {"grid": tune.choice, "choice": tune.choice}.get(kind, None)(vals) if kind in ("grid", "choice") else \
-        {"uniform": tune.uniform, "loguniform": tune.loguniform, "randint": tune.randint}[kind](*vals)
+    if kind in ("grid", "choice"):
+        return tune.choice(vals)
+    return {"uniform": tune.uniform, "loguniform": tune.loguniform, "randint": tune.randint}[kind](*vals)
 
 
 # ── results ─────────────────────────────────────────────────────────────────────────────────────

@@ -136,22 +136,14 @@ impl BatchedEnvCore {
         seed: Option<u64>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         match seed {
-            Some(s) if s != self.cfg.seed => {
+            Some(s) => {
                 let mut cfg = self.cfg.clone();
                 cfg.seed = s;
-                let n = self.env.len();
-                let threads = self.threads;
-                self.env = py
-                    .detach(|| BatchedEnv::new(&cfg, n, threads))
-                    .map_err(value_error)?;
-                self.cfg = cfg;
-            }
-            Some(_) => {
-                let cfg = self.cfg.clone();
                 let (n, threads) = (self.env.len(), self.threads);
                 self.env = py
                     .detach(|| BatchedEnv::new(&cfg, n, threads))
                     .map_err(value_error)?;
+                self.cfg = cfg;
             }
             None => py.detach(|| self.env.reset_all()),
         }

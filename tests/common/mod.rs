@@ -160,6 +160,16 @@ impl Short {
 
 /// Starts `trainer train --device cpu --config <root>/c.toml --out <root>` with `config` as the
 /// file, stdout and stderr piped.
+/// The run directory a training wrote under `runs` (the first entry: tests train one run there).
+pub fn first_run(runs: &std::path::Path) -> std::path::PathBuf {
+    std::fs::read_dir(runs)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path()
+}
+
 pub fn spawn_train(root: &std::path::Path, config: &str) -> std::process::Child {
     let cfg_path = root.join("c.toml");
     std::fs::write(&cfg_path, config).unwrap();

@@ -452,7 +452,7 @@ fn run(cli: Cli) -> Result<(), InputError> {
 }
 
 fn train(a: TrainArgs) -> Result<(), InputError> {
-    let device = a.device;
+    let mut device = a.device;
     if let Some(dir) = &a.resume {
         if !dir.join("checkpoints").join("latest").exists() {
             return Err(InputError::new(format!(
@@ -482,6 +482,8 @@ fn train(a: TrainArgs) -> Result<(), InputError> {
         Some(p) => (Config::from_file(p)?, p.display().to_string()),
         None => match shoal::gpu::device::open(device)? {
             shoal::gpu::device::Opened::Cpu => {
+                // Resolved: the run need not probe for an adapter (and say so) a second time.
+                device = DeviceChoice::Cpu;
                 let cfg = Config::embedded_main_cpu();
                 println!(
                     "main job on the CPU (no GPU adapter, or --device cpu): the CPU recipe, configs/main_cpu.toml (approach-1 recipe: {} envs, extended observation, V_d {} m/s, {:?} networks, {} min, best checkpoint on validation); on a GPU it trains configs/default.toml (Table 3, 4096 envs)",
