@@ -243,6 +243,27 @@ pub enum ObservationKind {
     Extended,
 }
 
+/// Which of a learner's actors acts when the policy is evaluated, validated and exported.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EvalActor {
+    /// TD3's target actor: the Polyak average (`td3.tau` per actor update) of the online one.
+    #[default]
+    Target,
+    /// The online actor, the one that explores.
+    Online,
+}
+
+impl EvalActor {
+    /// Its checkpoint file (`actor_target.bpk`, `actor.bpk`).
+    pub fn file(self) -> &'static str {
+        match self {
+            EvalActor::Target => "actor_target.bpk",
+            EvalActor::Online => "actor.bpk",
+        }
+    }
+}
+
 /// Which side of its leader a follower flies on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -343,6 +364,10 @@ pub struct TrainConfig {
     /// A checkpoint counts as best only with a validation formation distance RMS within this, m
     /// (success alone would pick followers that never form up; `train::validate`) (default: 3.0)
     pub validate_max_dist_rmse: f32,
+    /// Which actor the validation, the final evaluation, `trainer eval`/`export` of the run and
+    /// `Policy.load` use: "target" (the Polyak-averaged one; steadier, RESULTS) or "online"
+    /// (default: "target")
+    pub eval_actor: EvalActor,
     /// Curriculum (paper §5.3): episodes have no obstacles until this batched step (default: 0)
     pub obstacles_from_step: u64,
     /// Environments (the first ones) driven by the classical baseline instead of the policy, so
@@ -369,6 +394,7 @@ impl Default for TrainConfig {
             eval_episodes: 256,
             validate_episodes: 0,
             validate_max_dist_rmse: 3.0,
+            eval_actor: EvalActor::Target,
             obstacles_from_step: 0,
             guide_envs: 0,
             td3: Td3Config::default(),
@@ -507,6 +533,22 @@ pub struct ObstacleConfig {
     pub path_lateral: f32,
     /// Free water kept between an obstacle's surface and every start position and the target, m (default: 10.0)
     pub clearance: f32,
+    /// Fewest obstacles per episode: each episode draws its count uniformly from
+    /// `[count_min, count]`; the on-path ones are placed first (default: count)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub count_min: Option<u32>,
+    /// Chance that an off-path obstacle is placed beside the one before it (a cluster, with a gap
+    /// of `cluster_gap` between their surfaces) instead of anywhere in the arena (default: 0.0)
+    pub cluster_fraction: f32,
+    /// Bounds `[min, max]` of the water between the surfaces of clustered obstacles, m (default: [4.0, 20.0])
+    pub cluster_gap: [f32; 2],
+}
+
+impl ObstacleConfig {
+    /// The fewest obstacles an episode has (`count_min`, else `count`).
+    pub fn min_count(&self) -> u32 {
+        self.count_min.unwrap_or(self.count)
+    }
 }
 
 impl Default for ObstacleConfig {
@@ -518,6 +560,9 @@ impl Default for ObstacleConfig {
             on_path: 2,
             path_lateral: 30.0,
             clearance: 10.0,
+            count_min: None,
+            cluster_fraction: 0.0,
+            cluster_gap: [4.0, 20.0],
         }
     }
 }
@@ -609,6 +654,9 @@ pub struct CurrentConfig {
     pub speed_sigma: f32,
     /// Stationary standard deviation of the direction before clamping, degrees (default: 10.0)
     pub direction_sigma_deg: f32,
+    /// With `enabled`: the share of episodes that have a current, each episode drawn at its reset;
+    /// the others are still water (default: 1.0)
+    pub fraction: f32,
 }
 
 impl Default for CurrentConfig {
@@ -620,6 +668,7 @@ impl Default for CurrentConfig {
             time_constant: 60.0,
             speed_sigma: 0.05,
             direction_sigma_deg: 10.0,
+            fraction: 1.0,
         }
     }
 }
@@ -678,11 +727,13 @@ impl Config {
         let value: toml::Table = text
             .parse()
             .map_err(|e: toml::de::Error| toml_error(origin, text, &e))?;
-        let schema =
-            match toml::Value::try_from(Config::default()).expect("default config serialises") {
-                toml::Value::Table(t) => t,
-                _ => unreachable!("a struct serialises to a table"),
-            };
+        // Every key, the optional ones (absent by default) included.
+        let mut example = Config::default();
+        example.obstacles.count_min = Some(0);
+        let schema = match toml::Value::try_from(example).expect("default config serialises") {
+            toml::Value::Table(t) => t,
+            _ => unreachable!("a struct serialises to a table"),
+        };
         check_shape(&value, &schema, origin, &["formation.followers"])?;
         let cfg: Config = toml::from_str(text).map_err(|e| toml_error(origin, text, &e))?;
         cfg.validate()
@@ -775,6 +826,27 @@ impl Config {
             e.arena_size as f64 / 4.0,
         )?;
         range("obstacles.on_path", o.on_path as f64, 0.0, o.count as f64)?;
+        if let Some(m) = o.count_min {
+            range("obstacles.count_min", m as f64, 0.0, o.count as f64)?;
+        }
+        range(
+            "obstacles.cluster_fraction",
+            o.cluster_fraction as f64,
+            0.0,
+            1.0,
+        )?;
+        range(
+            "obstacles.cluster_gap[0]",
+            o.cluster_gap[0] as f64,
+            0.0,
+            e.arena_size as f64,
+        )?;
+        range(
+            "obstacles.cluster_gap[1]",
+            o.cluster_gap[1] as f64,
+            o.cluster_gap[0] as f64,
+            e.arena_size as f64,
+        )?;
         range(
             "obstacles.path_lateral",
             o.path_lateral as f64,
@@ -844,6 +916,7 @@ impl Config {
             c.direction_range_deg[0] as f64 + 360.0,
         )?;
         range("current.time_constant", c.time_constant as f64, 1e-3, 1e6)?;
+        range("current.fraction", c.fraction as f64, 0.0, 1.0)?;
         range("current.speed_sigma", c.speed_sigma as f64, 0.0, 3.0)?;
         range(
             "current.direction_sigma_deg",

@@ -248,9 +248,20 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             "bc {bc}: actor differs by {da}, critics by {dc}"
         );
         let obs = Tensor::<2>::random([32, 9], Distribution::Uniform(-1.0, 1.0), &device);
-        let (ao, ac) = (oracle.act(obs.clone()), cpu.act(obs));
+        let (ao, ac) = (oracle.act(obs.clone()), cpu.act(obs.clone()));
         let d = (ao - ac).abs().max().into_scalar::<f32>();
         assert!(d < 1e-5, "actions differ by {d}");
+        // The target (Polyak-averaged) actor, which evaluation uses, agrees across engines too,
+        // and it is not the online one.
+        let target = shoal::config::EvalActor::Target;
+        let (to, tc) = (
+            oracle.act_as(target, obs.clone()),
+            cpu.act_as(target, obs.clone()),
+        );
+        let d = (to.clone() - tc).abs().max().into_scalar::<f32>();
+        assert!(d < 1e-5, "target actions differ by {d}");
+        let apart = (to - cpu.act(obs)).abs().max().into_scalar::<f32>();
+        assert!(apart > 1e-6, "target and online actors act alike ({apart})");
     }
 }
 

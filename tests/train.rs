@@ -307,11 +307,14 @@ fn a_diverged_checkpoint_is_refused_by_resume_and_eval_naming_the_file_and_is_ke
     let first = run(&cfg, &opts(&root)).unwrap();
     // Overwrite the leader actor's last parameter bytes (its output bias) with NaN bit patterns.
     let ckpt = first.run_dir.join("checkpoints/step_30");
-    let actor = ckpt.join("leader/actor.bpk");
-    let mut bytes = std::fs::read(&actor).unwrap();
-    let len = bytes.len();
-    bytes[len - 8..].fill(0xff);
-    std::fs::write(&actor, bytes).unwrap();
+    // Both actors: training resumes from the online one, evaluation flies the target one.
+    for file in ["leader/actor.bpk", "leader/actor_target.bpk"] {
+        let actor = ckpt.join(file);
+        let mut bytes = std::fs::read(&actor).unwrap();
+        let len = bytes.len();
+        bytes[len - 8..].fill(0xff);
+        std::fs::write(&actor, bytes).unwrap();
+    }
     cfg.train.steps = 60;
     let resumed = RunOptions {
         resume: Some(first.run_dir.clone()),
@@ -339,7 +342,7 @@ fn a_diverged_checkpoint_is_refused_by_resume_and_eval_naming_the_file_and_is_ke
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("leader/actor.bpk: non-finite parameters (the leader actor diverged"),
+        err.contains("leader/actor_target.bpk: non-finite parameters (the leader actor diverged"),
         "{err}"
     );
 }

@@ -268,3 +268,60 @@ fn bad_validation_keys_are_one_line_naming_the_key_before_any_run_directory() {
         assert!(!runs.exists(), "no run directory on an input error");
     }
 }
+
+/// A run evaluates, exports and loads the actor its `train.eval_actor` names: the target
+/// (Polyak-averaged) one by default, read from `actor_target.bpk`.
+#[test]
+fn a_run_loads_its_target_actor_unless_told_the_online_one() {
+    use shoal::learn::policy;
+    let dir = TempDir::new("val-actor");
+    let (run, _) = train(&dir, TINY, &[]);
+    let dev = burn::tensor::Device::flex();
+    let obs_of = |p: &policy::Policy| {
+        let d = policy::role_dims(&p.meta.config)[0];
+        let x: Vec<f32> = (0..8 * d)
+            .map(|i| ((i * 37 % 17) as f32 / 8.5) - 1.0)
+            .collect();
+        burn::tensor::Tensor::<2>::from_data(burn::tensor::TensorData::new(x, [8, d]), &dev)
+    };
+    let act = |p: &policy::Policy| -> Vec<f32> {
+        p.act(0, obs_of(p)).into_data().to_vec::<f32>().unwrap()
+    };
+    let target = policy::load(&run, &dev).unwrap();
+    assert_eq!(
+        target.meta.config.train.eval_actor,
+        shoal::config::EvalActor::Target
+    );
+    // The same run told to use the online actor.
+    let online_run = dir.join("online_run");
+    std::fs::create_dir_all(online_run.join("checkpoints")).unwrap();
+    let text = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(text.contains("eval_actor = \"target\""), "{text}");
+    let text = text.replace("eval_actor = \"target\"", "eval_actor = \"online\"");
+    std::fs::write(online_run.join("config.toml"), text).unwrap();
+    let best = std::fs::read_to_string(run.join("checkpoints/best")).unwrap();
+    let ck = run.join("checkpoints").join(best.trim());
+    let copy = online_run.join("checkpoints").join(best.trim());
+    for r in shoal::config::ROLES {
+        std::fs::create_dir_all(copy.join(r)).unwrap();
+        std::fs::copy(ck.join(r).join("actor.bpk"), copy.join(r).join("actor.bpk")).unwrap();
+        std::fs::copy(
+            ck.join(r).join("actor_target.bpk"),
+            copy.join(r).join("actor_target.bpk"),
+        )
+        .unwrap();
+    }
+    std::fs::copy(ck.join("step"), copy.join("step")).unwrap();
+    let online = policy::load(&copy, &dev).unwrap();
+    assert_ne!(act(&target), act(&online), "the two actors act alike");
+    // Swap the files: the online reading of the target file is the default reading.
+    for r in shoal::config::ROLES {
+        std::fs::copy(
+            ck.join(r).join("actor_target.bpk"),
+            copy.join(r).join("actor.bpk"),
+        )
+        .unwrap();
+    }
+    let swapped = policy::load(&copy, &dev).unwrap();
+    assert_eq!(act(&target), act(&swapped));
+}

@@ -235,6 +235,13 @@ fn config(approach: u8, observation: ObservationKind) -> Config {
     cfg.reward.w_rudder_change = 0.1;
     // Short episodes, so the 200 decisions cross many resets.
     cfg.env.max_steps = 60;
+    // The training distribution's variety: current in half the episodes, 2-6 obstacles of 8-20 m,
+    // most off-path ones clustered.
+    cfg.current.fraction = 0.5;
+    cfg.obstacles.count_min = Some(2);
+    cfg.obstacles.radius_min = 8.0;
+    cfg.obstacles.radius_max = 20.0;
+    cfg.obstacles.cluster_fraction = 0.7;
     cfg
 }
 
@@ -257,6 +264,15 @@ fn equivalent(approach: u8, observation: ObservationKind) {
         OBS_TOL,
         STATE_REL_TOL,
     );
+    // The resets cover the variety: episodes with and without current, several obstacle counts,
+    // clustered obstacles.
+    let rows0 = cpu.rows();
+    assert!(rows0.iter().any(|r| r.current[2] == 1.0) && rows0.iter().any(|r| r.current[2] == 0.0));
+    let counts: std::collections::BTreeSet<usize> = rows0
+        .iter()
+        .map(|r| r.obstacles.iter().filter(|o| o[2] > 0.0).count())
+        .collect();
+    assert!(counts.len() >= 4, "obstacle counts at reset: {counts:?}");
     let nveh = cfg.num_vehicles();
     let p = cpu.params();
     let row = p.obs_row;

@@ -311,7 +311,13 @@ fn actions(
     let tensor = |dev: &Device| to_device(env.output().obs.clone(), n, p.obs_row, dev);
     match ctl {
         Controller::Td3(agents, dev) => {
-            host(act_roles(&|r, x| agents[r].act(x), cfg, p, &tensor(dev)))
+            let which = cfg.train.eval_actor;
+            host(act_roles(
+                &|r, x| agents[r].act_as(which, x),
+                cfg,
+                p,
+                &tensor(dev),
+            ))
         }
         Controller::Policy(pol, dev) => {
             host(act_roles(&|r, x| pol.act(r, x), cfg, p, &tensor(dev)))

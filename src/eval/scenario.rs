@@ -293,10 +293,13 @@ impl Scenario {
             cfg.formation = five_vehicle_formation();
         }
         cfg.obstacles.count = self.obstacles.len() as u32;
+        cfg.obstacles.count_min = None;
+        cfg.obstacles.cluster_fraction = 0.0;
         cfg.obstacles.on_path = 0;
         cfg.env.randomize_start = false;
         if let Some(c) = &self.current {
             cfg.current.enabled = true;
+            cfg.current.fraction = 1.0;
             // The process reverts to the middle of its bounds: centre them on the mean, ±2σ.
             let lo = (c.speed - 2.0 * c.speed_variation).max(0.0);
             cfg.current.speed_range = [lo, 2.0 * c.speed - lo];

@@ -83,6 +83,7 @@ pub fn shared_constants() -> String {
         ("OBSTACLE", reset_index::OBSTACLE),
         ("CURRENT", reset_index::CURRENT),
         ("NAV", reset_index::NAV),
+        ("LAYOUT", reset_index::LAYOUT),
     ] {
         c.push((format!("RI_{name}"), v));
     }

@@ -32,7 +32,7 @@ pub struct Layout {
     pub off_nav: usize,
     /// History ring, `ring_len × nveh × 6`.
     pub off_ring: usize,
-    /// `[head, t, target x, target y, current speed, current direction]`.
+    /// `[head, t, target x, target y, current speed, current direction, current on]`.
     pub off_misc: usize,
     /// Obstacles, `count × 3`.
     pub off_obst: usize,
@@ -51,7 +51,7 @@ impl Layout {
         let off_nav = off_veh + nveh * 6;
         let off_ring = off_nav + nveh * 3;
         let off_misc = off_ring + p.ring_len * nveh * 6;
-        let off_obst = off_misc + 6;
+        let off_obst = off_misc + 7;
         let off_ret = off_obst + p.cfg.obstacles.count as usize * 3;
         Layout {
             off_veh,
@@ -74,13 +74,14 @@ impl Layout {
             out[self.off_ring + 6 * i..self.off_ring + 6 * i + 6].copy_from_slice(s);
         }
         let m = self.off_misc;
-        out[m..m + 6].copy_from_slice(&[
+        out[m..m + 7].copy_from_slice(&[
             row.head as f32,
             row.t as f32,
             row.target[0],
             row.target[1],
             row.current[0],
             row.current[1],
+            row.current[2],
         ]);
         for (j, o) in row.obstacles.iter().enumerate() {
             out[self.off_obst + 3 * j..self.off_obst + 3 * j + 3].copy_from_slice(o);
@@ -100,11 +101,11 @@ impl Layout {
         for i in 0..row.ring.len() {
             row.ring[i].copy_from_slice(&data[self.off_ring + 6 * i..self.off_ring + 6 * i + 6]);
         }
-        let m = &data[self.off_misc..self.off_misc + 6];
+        let m = &data[self.off_misc..self.off_misc + 7];
         row.head = m[0] as usize;
         row.t = m[1] as u32;
         row.target = [m[2], m[3]];
-        row.current = [m[4], m[5]];
+        row.current = [m[4], m[5], m[6]];
         for j in 0..row.obstacles.len() {
             row.obstacles[j]
                 .copy_from_slice(&data[self.off_obst + 3 * j..self.off_obst + 3 * j + 3]);
@@ -187,12 +188,17 @@ pub struct GpuParams {
     pub start_x: [f32; MAX_VEHICLES],
     pub start_y: [f32; MAX_VEHICLES],
     pub obstacles_active: u32,
+    pub nobs_min: u32,
+    pub cluster_fraction: f32,
+    pub cluster_gap_min: f32,
+    pub cluster_gap_max: f32,
+    pub cur_fraction: f32,
 }
 
 /// Size of `GpuParams` in bytes (also the WGSL struct's size, checked by the naga test).
 pub const GPU_PARAMS_BYTES: usize = std::mem::size_of::<GpuParams>();
 const _: () =
-    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 1));
+    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 6));
 
 impl GpuParams {
     /// Packs the parameters; derived values (radians, φ = exp(−Δt/T), the delay law's mass) are
@@ -260,6 +266,11 @@ impl GpuParams {
         g.stride = l.stride as u32;
         g.obs_row = p.obs_row as u32;
         g.obstacles_active = p.obstacles_active as u32;
+        g.nobs_min = cfg.obstacles.min_count();
+        g.cluster_fraction = cfg.obstacles.cluster_fraction;
+        g.cluster_gap_min = cfg.obstacles.cluster_gap[0];
+        g.cluster_gap_max = cfg.obstacles.cluster_gap[1];
+        g.cur_fraction = cfg.current.fraction;
         g.start_x[0] = cfg.formation.leader_start[0];
         g.start_y[0] = cfg.formation.leader_start[1];
         for v in 0..p.nveh {
@@ -359,7 +370,7 @@ impl WgslEnv {
             head: 0,
             target: [0.0; 2],
             obstacles: vec![[0.0; 3]; cfg.obstacles.count as usize],
-            current: [0.0; 2],
+            current: [0.0; 3],
             t: 0,
             ep_return: vec![0.0; params.nveh],
             prev_rudder: vec![0.0; params.nveh],

@@ -41,7 +41,8 @@ pub struct PolicyMeta {
 
 /// The three deterministic actors of one approach, ready to act.
 pub struct Policy {
-    /// Leader, left-follower and right-follower actors (online networks, no autodiff).
+    /// Leader, left-follower and right-follower actors (no autodiff; from a run, the actor its
+    /// `train.eval_actor` names).
     pub actors: Vec<Mlp>,
     /// How they were trained.
     pub meta: PolicyMeta,
@@ -133,7 +134,9 @@ pub fn load_as(dir: &Path, device: &Device, flag: &str) -> Result<Policy, InputE
             provenance: summary.and_then(|s| s.provenance),
             config: cfg,
         };
-        let files = ROLES.iter().map(|r| ck.join(r).join("actor.bpk")).collect();
+        // The actor the run evaluates with (`train.eval_actor`: the target one by default).
+        let actor = meta.config.train.eval_actor.file();
+        let files = ROLES.iter().map(|r| ck.join(r).join(actor)).collect();
         (meta, files)
     } else {
         return Err(InputError::new(format!(

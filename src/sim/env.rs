@@ -49,6 +49,8 @@ pub(crate) mod reset_index {
     pub const OBSTACLE: u32 = 2 << 16;
     pub const CURRENT: u32 = 3 << 16;
     pub const NAV: u32 = 4 << 16;
+    /// The episode's obstacle count (`LAYOUT`) and each obstacle's cluster draw (`LAYOUT + 1 + j`).
+    pub const LAYOUT: u32 = 5 << 16;
 }
 
 /// Below this many rows `step` runs inline even with a pool (measured: waking a 2-thread pool
@@ -233,8 +235,9 @@ pub struct RowState {
     pub target: [f32; 2],
     /// Obstacles `[x, y, radius]`; radius 0 = absent this episode.
     pub obstacles: Vec<[f32; 3]>,
-    /// Current speed, m/s, and direction, rad.
-    pub current: [f32; 2],
+    /// Current speed, m/s, direction, rad, and 1 where this episode has a current (0: still
+    /// water all episode, `current.fraction`).
+    pub current: [f32; 3],
     /// Decisions taken in this episode.
     pub t: u32,
     /// Undiscounted return of each vehicle so far in this episode.
@@ -511,7 +514,7 @@ fn empty_row(p: &EnvParams) -> RowState {
         head: 0,
         target: [0.0; 2],
         obstacles: vec![[0.0; 3]; p.cfg.obstacles.count as usize],
-        current: [0.0; 2],
+        current: [0.0; 3],
         t: 0,
         ep_return: vec![0.0; p.nveh],
         prev_rudder: vec![0.0; p.nveh],
@@ -564,7 +567,9 @@ pub fn reset_row(p: &EnvParams, key: Key, row: &mut RowState) {
     place_obstacles(p, key, row);
     // Disturbance states.
     let c = &cfg.current;
-    row.current = if c.enabled {
+    // Drawn whatever the fraction, so a fraction of 1 keeps the draws of every other episode.
+    let has_current = c.enabled && uniform01(key, s, reset_index::CURRENT + 2) < c.fraction;
+    row.current = if has_current {
         let dir = [
             c.direction_range_deg[0].to_radians(),
             c.direction_range_deg[1].to_radians(),
@@ -578,9 +583,10 @@ pub fn reset_row(p: &EnvParams, key: Key, row: &mut RowState) {
                 c.speed_range[1],
             ),
             uniform_range(key, s, reset_index::CURRENT + 1, dir[0], dir[1]),
+            1.0,
         ]
     } else {
-        [0.0, 0.0]
+        [0.0; 3]
     };
     let ne = &cfg.nav_error;
     for v in 0..p.nveh {
@@ -602,8 +608,10 @@ pub fn reset_row(p: &EnvParams, key: Key, row: &mut RowState) {
 }
 
 /// Draws this episode's obstacles by rejection: `on_path` of them near the line from the leader's
-/// start to the target, the rest anywhere; none within `clearance` of a start pose or the target.
-/// One that finds no place in [`OBSTACLE_TRIES`] attempts is absent (radius 0). Twin: `place_obstacles`.
+/// start to the target, the rest anywhere, or (with chance `cluster_fraction`) beside the obstacle
+/// before them with a gap in `cluster_gap`; none within `clearance` of a start pose or the target.
+/// The episode has a count drawn from `[count_min, count]`; the obstacles past it, and one that
+/// finds no place in [`OBSTACLE_TRIES`] attempts, are absent (radius 0). Twin: `place_obstacles`.
 fn place_obstacles(p: &EnvParams, key: Key, row: &mut RowState) {
     let o = &p.cfg.obstacles;
     let size = p.cfg.env.arena_size;
@@ -614,18 +622,40 @@ fn place_obstacles(p: &EnvParams, key: Key, row: &mut RowState) {
         .sqrt()
         .max(1e-3);
     let (ex, ey) = ((tx - lx) / len, (ty - ly) / len);
+    let lo = o.min_count();
+    // Uniform over lo..=count (clamped: u · span may round up to span in f32).
+    let count = if lo < o.count {
+        let span = (o.count - lo + 1) as f32;
+        lo + ((uniform01(key, s, reset_index::LAYOUT) * span) as u32).min(o.count - lo)
+    } else {
+        o.count
+    };
     for j in 0..o.count {
         let mut placed = [0.0f32; 3];
-        // No tries while obstacles are off: every one stays absent.
-        let tries = if p.obstacles_active {
+        // No tries while obstacles are off, or past this episode's count: those stay absent.
+        let tries = if p.obstacles_active && j < count {
             OBSTACLE_TRIES
         } else {
             0
         };
+        // Beside the previous obstacle, if it was placed.
+        let prev = if j > 0 {
+            row.obstacles[j as usize - 1]
+        } else {
+            [0.0; 3]
+        };
+        let cluster = j >= o.on_path
+            && prev[2] > 0.0
+            && uniform01(key, s, reset_index::LAYOUT + 1 + j) < o.cluster_fraction;
         for t in 0..tries {
             let i = reset_index::OBSTACLE + (j * OBSTACLE_TRIES + t) * 4;
             let r = uniform_range(key, s, i, o.radius_min, o.radius_max);
-            let (x, y) = if j < o.on_path {
+            let (x, y) = if cluster {
+                let a = uniform_range(key, s, i + 1, -PI, PI);
+                let d =
+                    prev[2] + r + uniform_range(key, s, i + 2, o.cluster_gap[0], o.cluster_gap[1]);
+                (prev[0] + d * a.cos(), prev[1] + d * a.sin())
+            } else if j < o.on_path {
                 let along = uniform_range(key, s, i + 1, 0.25, 0.85) * len;
                 let lat = uniform_range(key, s, i + 2, -o.path_lateral, o.path_lateral);
                 (lx + ex * along - ey * lat, ly + ey * along + ex * lat)
@@ -639,7 +669,9 @@ fn place_obstacles(p: &EnvParams, key: Key, row: &mut RowState) {
                 let d = ((x - px) * (x - px) + (y - py) * (y - py)).sqrt();
                 d >= r + margin + o.clearance
             };
-            let mut ok = clear(tx, ty, p.cfg.env.target_radius);
+            // Clustered ones stay inside the arena as the uniform ones do.
+            let inside = x >= r && x <= size - r && y >= r && y <= size - r;
+            let mut ok = (!cluster || inside) && clear(tx, ty, p.cfg.env.target_radius);
             for v in 0..p.nveh {
                 ok &= clear(row.veh[v][0], row.veh[v][1], p.cfg.env.shell_radius);
             }
@@ -805,7 +837,7 @@ pub fn gauss_markov_step(x: f32, mean: f32, phi: f32, sigma: f32, z: f32) -> f32
 fn update_disturbances(p: &EnvParams, key: Key, row: &mut RowState) {
     let cfg = &p.cfg;
     let c = &cfg.current;
-    if c.enabled {
+    if row.current[2] != 0.0 {
         let phi = p.cur_phi;
         let (s0, s1) = (c.speed_range[0], c.speed_range[1]);
         let (d0, d1) = (

@@ -161,6 +161,10 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
     if o.five_vehicles {
         cfg.formation = scenario::five_vehicle_formation();
     }
+    // The random episodes are the standard layout (six obstacles of 14 m, two on the path), not the
+    // training distribution's variety, so recipes compare on the same episodes; `--set
+    // obstacles.…` measures on others.
+    cfg.obstacles = shoal::config::ObstacleConfig::default();
     if !o.set.is_empty() {
         let changed = cfg.with_sets(&o.set)?;
         if let Some(p) = policy {
@@ -184,6 +188,7 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
     // The conditions are the flags' (and a scenario's), not the training config's: a policy
     // trained with a current is still measured without one unless `--current` is given.
     cfg.current.enabled = o.current;
+    cfg.current.fraction = 1.0;
     cfg.delay.enabled = o.delay;
     cfg.nav_error.enabled = o.nav_error;
     let scenarios: Vec<Scenario> = match (&o.scenario, &o.scenarios) {

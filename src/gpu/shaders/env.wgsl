@@ -30,7 +30,7 @@ var<private> nav: array<array<f32, 3>, 16>;
 var<private> head: u32;
 var<private> t: u32;
 var<private> tgt: vec2<f32>;
-var<private> current: vec2<f32>;
+var<private> current: vec3<f32>;
 var<private> terms: array<f32, 11>;
 var<private> slot_scaled: array<f32, 8>;
 var<private> slot_bearing: array<f32, 8>;
@@ -51,7 +51,7 @@ fn load_row(env: u32) {
     head = u32(state[m]);
     t = u32(state[m + 1u]);
     tgt = vec2<f32>(state[m + 2u], state[m + 3u]);
-    current = vec2<f32>(state[m + 4u], state[m + 5u]);
+    current = vec3<f32>(state[m + 4u], state[m + 5u], state[m + 6u]);
 }
 
 fn store_row() {
@@ -70,6 +70,7 @@ fn store_row() {
     state[m + 3u] = tgt.y;
     state[m + 4u] = current.x;
     state[m + 5u] = current.y;
+    state[m + 6u] = current.z;
 }
 
 fn obstacle(j: u32) -> vec3<f32> {
@@ -121,16 +122,36 @@ fn place_obstacles(key: Key) {
     let ex = (tx - lx) / len;
     let ey = (ty - ly) / len;
     let size = params.arena;
+    let lo = params.nobs_min;
+    var count = params.nobs;
+    if (lo < params.nobs) {
+        let span = f32(params.nobs - lo + 1u);
+        count = lo + min(u32(uniform01(key, STREAM_RESET, RI_LAYOUT) * span), params.nobs - lo);
+    }
     for (var j = 0u; j < params.nobs; j++) {
         var placed = vec3<f32>(0.0, 0.0, 0.0);
-        // No tries while obstacles are off: every one stays absent.
-        let tries = select(0u, OBSTACLE_TRIES, params.obstacles_active != 0u);
+        // No tries while obstacles are off, or past this episode's count: those stay absent.
+        let tries = select(0u, OBSTACLE_TRIES, params.obstacles_active != 0u && j < count);
+        // Beside the previous obstacle, if it was placed.
+        var prev = vec3<f32>(0.0, 0.0, 0.0);
+        if (j > 0u) {
+            prev = obstacle(j - 1u);
+        }
+        var cluster = false;
+        if (j >= params.on_path && prev.z > 0.0) {
+            cluster = uniform01(key, STREAM_RESET, RI_LAYOUT + 1u + j) < params.cluster_fraction;
+        }
         for (var tr = 0u; tr < tries; tr++) {
             let i = RI_OBSTACLE + (j * OBSTACLE_TRIES + tr) * 4u;
             let r = uniform_range(key, STREAM_RESET, i, params.obst_rmin, params.obst_rmax);
             var x: f32;
             var y: f32;
-            if (j < params.on_path) {
+            if (cluster) {
+                let a = uniform_range(key, STREAM_RESET, i + 1u, -PI, PI);
+                let d = prev.z + r + uniform_range(key, STREAM_RESET, i + 2u, params.cluster_gap_min, params.cluster_gap_max);
+                x = prev.x + d * cos(a);
+                y = prev.y + d * sin(a);
+            } else if (j < params.on_path) {
                 let along = uniform_range(key, STREAM_RESET, i + 1u, 0.25, 0.85) * len;
                 let lat = uniform_range(key, STREAM_RESET, i + 2u, -params.path_lateral, params.path_lateral);
                 x = lx + ex * along - ey * lat;
@@ -139,7 +160,9 @@ fn place_obstacles(key: Key) {
                 x = uniform_range(key, STREAM_RESET, i + 1u, r, size - r);
                 y = uniform_range(key, STREAM_RESET, i + 2u, r, size - r);
             }
-            var ok = clear_of(x, y, r, tx, ty, params.target_radius);
+            // Clustered ones stay inside the arena as the uniform ones do.
+            let inside = x >= r && x <= size - r && y >= r && y <= size - r;
+            var ok = (!cluster || inside) && clear_of(x, y, r, tx, ty, params.target_radius);
             for (var v = 0u; v < params.nveh; v++) {
                 ok = ok && clear_of(x, y, r, veh[v].s[0], veh[v].s[1], params.shell);
             }
@@ -199,13 +222,18 @@ fn reset_row(key: Key) {
         }
     }
     place_obstacles(key);
+    var has_current = false;
     if (params.current_enabled != 0u) {
-        current = vec2<f32>(
+        has_current = uniform01(key, STREAM_RESET, RI_CURRENT + 2u) < params.cur_fraction;
+    }
+    if (has_current) {
+        current = vec3<f32>(
             uniform_range(key, STREAM_RESET, RI_CURRENT, params.cur_speed_min, params.cur_speed_max),
             uniform_range(key, STREAM_RESET, RI_CURRENT + 1u, params.cur_dir_min, params.cur_dir_max),
+            1.0,
         );
     } else {
-        current = vec2<f32>(0.0, 0.0);
+        current = vec3<f32>(0.0, 0.0, 0.0);
     }
     for (var v = 0u; v < params.nveh; v++) {
         if (params.nav_enabled != 0u) {
@@ -296,7 +324,7 @@ fn gauss_markov_step(x: f32, mean: f32, phi: f32, sigma: f32, z: f32) -> f32 {
 }
 
 fn update_disturbances(key: Key) {
-    if (params.current_enabled != 0u) {
+    if (current.z != 0.0) {
         let phi = params.cur_phi;
         let s0 = params.cur_speed_min;
         let s1 = params.cur_speed_max;

@@ -74,4 +74,9 @@ struct Params {
     start_x: array<f32, 16>,
     start_y: array<f32, 16>,
     obstacles_active: u32,
+    nobs_min: u32,
+    cluster_fraction: f32,
+    cluster_gap_min: f32,
+    cluster_gap_max: f32,
+    cur_fraction: f32,
 }

@@ -260,6 +260,14 @@ impl Adam {
     }
 }
 
+/// `tanh(net(x))` for `rows` observations.
+fn act_of(net: &Net, x: &[f32], rows: usize) -> Vec<f32> {
+    let mut c = Cache::default();
+    forward(net, x, rows, &mut c);
+    c.out.iter_mut().for_each(|v| *v = v.tanh());
+    c.out
+}
+
 /// `target ← (1 − τ) target + τ online`.
 fn polyak(target: &mut Net, online: &Net, tau: f32) {
     for (t, o) in target.p.iter_mut().zip(&online.p) {
@@ -494,12 +502,14 @@ impl Learner {
         &self.actor
     }
 
-    /// Deterministic actions `tanh(μ(x))` for `rows` observations.
+    /// Deterministic actions `tanh(μ(x))` of the online actor for `rows` observations.
     pub fn act(&self, x: &[f32], rows: usize) -> Vec<f32> {
-        let mut c = Cache::default();
-        forward(&self.actor, x, rows, &mut c);
-        c.out.iter_mut().for_each(|v| *v = v.tanh());
-        c.out
+        act_of(&self.actor, x, rows)
+    }
+
+    /// Deterministic actions of the target (Polyak-averaged) actor.
+    pub fn act_target(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        act_of(&self.actor_target, x, rows)
     }
 
     /// The networks in checkpoint order: actor, q1, q2, actor target, q1 target, q2 target.

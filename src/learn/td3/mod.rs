@@ -117,6 +117,8 @@ trait Engine: Send {
     fn kind(&self) -> LearnerEngine;
     /// Deterministic actions for a batch of observations, on `device`.
     fn act(&self, obs: Tensor<2>, act_dim: usize, device: &Device) -> Tensor<2>;
+    /// The same for the target (Polyak-averaged) actor.
+    fn act_target(&self, obs: Tensor<2>, act_dim: usize, device: &Device) -> Tensor<2>;
     /// The online actor's parameters in visiting order, on the host.
     fn actor_params(&self) -> Vec<Vec<f32>>;
     /// The twin critics' parameters (q1's six, then q2's), on the host.
@@ -280,6 +282,17 @@ impl Td3 {
     /// Deterministic actions `μ(s) ∈ [-1, 1]` for a batch of observations (no autodiff).
     pub fn act(&self, obs: Tensor<2>) -> Tensor<2> {
         self.engine.act(obs, self.dims.1, &self.device)
+    }
+
+    /// Deterministic actions of `which` actor (the online one, or the target one that evaluation
+    /// uses by default, `train.eval_actor`).
+    pub fn act_as(&self, which: crate::config::EvalActor, obs: Tensor<2>) -> Tensor<2> {
+        match which {
+            crate::config::EvalActor::Online => self.act(obs),
+            crate::config::EvalActor::Target => {
+                self.engine.act_target(obs, self.dims.1, &self.device)
+            }
+        }
     }
 
     /// The online actor's parameters in visiting order (`l1.weight`, `l1.bias`, …), on the host.
@@ -599,6 +612,10 @@ impl Engine for BurnParts {
         self.actor.valid().forward(obs).tanh()
     }
 
+    fn act_target(&self, obs: Tensor<2>, _act_dim: usize, _device: &Device) -> Tensor<2> {
+        self.actor_target.valid().forward(obs).tanh()
+    }
+
     fn actor_params(&self) -> Vec<Vec<f32>> {
         params_of(&self.actor)
     }
@@ -679,6 +696,13 @@ impl Engine for CpuParts {
         let rows = obs.dims()[0];
         let x = host(obs);
         let a = self.learner.act(&x, rows);
+        crate::gpu::launch::to_device(a, rows, act_dim, device)
+    }
+
+    fn act_target(&self, obs: Tensor<2>, act_dim: usize, device: &Device) -> Tensor<2> {
+        let rows = obs.dims()[0];
+        let x = host(obs);
+        let a = self.learner.act_target(&x, rows);
         crate::gpu::launch::to_device(a, rows, act_dim, device)
     }
 

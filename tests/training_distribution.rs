@@ -1,0 +1,141 @@
+//! The training distribution's variety on the CPU reference (the WGSL twin is held to it by
+//! `wgsl_equivalence`): current in a share of the episodes, a random obstacle count, clustered
+//! obstacles with bounded gaps, the defaults keeping the standard layout, and bad keys refused.
+
+mod common;
+
+use common::{TempDir, assert_input_error, trainer};
+use shoal::config::Config;
+use shoal::sim::env::{BatchedEnv, random_actions};
+
+const N: usize = 4000;
+
+fn present(row: &shoal::sim::env::RowState) -> usize {
+    row.obstacles.iter().filter(|o| o[2] > 0.0).count()
+}
+
+#[test]
+fn current_acts_in_its_fraction_of_episodes_and_still_water_stays_still() {
+    let mut cfg = Config::default();
+    cfg.current.enabled = true;
+    cfg.current.fraction = 0.3;
+    let mut env = BatchedEnv::new(&cfg, N, 0).unwrap();
+    let on: Vec<bool> = env.rows().iter().map(|r| r.current[2] == 1.0).collect();
+    let share = on.iter().filter(|b| **b).count() as f64 / N as f64;
+    assert!((share - 0.3).abs() < 0.03, "share with current {share}");
+    let nveh = cfg.num_vehicles();
+    let mut actions = vec![0.0; N * nveh * 2];
+    for k in 1..=20 {
+        random_actions(3, k, N, nveh, &mut actions);
+        env.step(&actions);
+    }
+    for (r, was_on) in env.rows().iter().zip(&on) {
+        if r.t == 20 && !was_on {
+            assert_eq!(r.current, [0.0; 3], "still water gained a current");
+        }
+        if r.current[2] == 1.0 {
+            assert!(r.current[0] >= 0.0 && r.current[0] <= 0.3);
+        }
+    }
+    // A fraction of 1 puts a current in every episode.
+    cfg.current.fraction = 1.0;
+    let env = BatchedEnv::new(&cfg, N, 0).unwrap();
+    assert!(env.rows().iter().all(|r| r.current[2] == 1.0));
+}
+
+#[test]
+fn obstacle_count_is_drawn_over_its_whole_range() {
+    let mut cfg = Config::default();
+    cfg.obstacles.count = 6;
+    cfg.obstacles.count_min = Some(2);
+    // Small obstacles: every placement succeeds, so the count is what was drawn.
+    cfg.obstacles.radius_min = 2.0;
+    cfg.obstacles.radius_max = 2.0;
+    let env = BatchedEnv::new(&cfg, N, 0).unwrap();
+    let mut hist = [0usize; 7];
+    for r in env.rows() {
+        hist[present(r)] += 1;
+    }
+    assert_eq!(hist[0] + hist[1], 0, "below count_min: {hist:?}");
+    for (k, h) in hist.iter().enumerate().skip(2) {
+        let share = *h as f64 / N as f64;
+        assert!(
+            (share - 0.2).abs() < 0.04,
+            "count {k}: share {share} ({hist:?})"
+        );
+    }
+    // The default is the standard layout: exactly `count` (placements permitting).
+    let env = BatchedEnv::new(&Config::default(), N, 0).unwrap();
+    let six = env.rows().iter().filter(|r| present(r) == 6).count();
+    assert!(
+        six as f64 > 0.95 * N as f64,
+        "{six} of {N} rows with 6 obstacles"
+    );
+}
+
+#[test]
+fn clustered_obstacles_stand_beside_the_previous_one_with_a_gap_in_range() {
+    let mut cfg = Config::default();
+    cfg.obstacles.cluster_fraction = 1.0;
+    cfg.obstacles.cluster_gap = [4.0, 12.0];
+    cfg.obstacles.radius_min = 8.0;
+    cfg.obstacles.radius_max = 20.0;
+    let env = BatchedEnv::new(&cfg, 500, 0).unwrap();
+    let mut checked = 0;
+    for r in env.rows() {
+        for j in cfg.obstacles.on_path as usize..r.obstacles.len() {
+            let (a, b) = (r.obstacles[j - 1], r.obstacles[j]);
+            if a[2] == 0.0 || b[2] == 0.0 {
+                continue;
+            }
+            let gap = ((a[0] - b[0]).hypot(a[1] - b[1])) - a[2] - b[2];
+            assert!(
+                (4.0 - 1e-3..=12.0 + 1e-3).contains(&gap),
+                "gap {gap} between obstacles {} and {j}",
+                j - 1
+            );
+            assert!(b[0] >= b[2] && b[0] <= 500.0 - b[2] && b[1] >= b[2] && b[1] <= 500.0 - b[2]);
+            checked += 1;
+        }
+    }
+    assert!(checked > 1000, "only {checked} clustered pairs");
+    // Without clustering the off-path obstacles spread over the arena: most pairs are far apart.
+    cfg.obstacles.cluster_fraction = 0.0;
+    let env = BatchedEnv::new(&cfg, 500, 0).unwrap();
+    let near = env
+        .rows()
+        .iter()
+        .flat_map(|r| (3..6).map(move |j| (r.obstacles[j - 1], r.obstacles[j])))
+        .filter(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]) - a[2] - b[2] <= 12.0)
+        .count();
+    assert!(near < 100, "{near} of 1500 unclustered pairs within 12 m");
+}
+
+#[test]
+fn bad_variety_keys_are_refused_with_their_names() {
+    let dir = TempDir::new("variety-keys");
+    for (file, body, key) in [
+        ("f.toml", "[current]\nfraction = 1.5\n", "current.fraction"),
+        (
+            "c.toml",
+            "[obstacles]\ncount = 4\ncount_min = 5\n",
+            "obstacles.count_min",
+        ),
+        (
+            "k.toml",
+            "[obstacles]\ncluster_fraction = -0.1\n",
+            "obstacles.cluster_fraction",
+        ),
+        (
+            "g.toml",
+            "[obstacles]\ncluster_gap = [10.0, 5.0]\n",
+            "obstacles.cluster_gap[1]",
+        ),
+    ] {
+        let cfg = dir.path().join(file);
+        std::fs::write(&cfg, body).unwrap();
+        let cfg = cfg.display().to_string();
+        let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
+        assert_input_error(&o, &[file, key]);
+    }
+}
