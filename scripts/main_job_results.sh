@@ -6,14 +6,17 @@
 # the seeds together on 1 000 random episodes with and without current and on the paper's
 # obstacle-free scenarios (IQM and bootstrap interval across seeds), prints the validation
 # statistics and draws validation success against wall time (docs/figures/main_cpu/).
-#   bash scripts/main_job_results.sh [STORE]
+#   bash scripts/main_job_results.sh [STORE [NAME]]
+# NAME (default main_cpu) names the folders docs/results/NAME and docs/figures/NAME, so another
+# recipe's sweep (sweeps/main_cpu_varied_seeds.toml: NAME main_cpu_varied) gets the same evidence.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STORE=${1:-runs/sweeps/main_cpu_seeds}
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/shoal-target}
 T=${SHOAL_TRAINER:-$CARGO_TARGET_DIR/release/trainer}
-OUT=docs/results/main_cpu
-FIG=docs/figures/main_cpu
+NAME=${2:-main_cpu}
+OUT=docs/results/$NAME
+FIG=docs/figures/$NAME
 mkdir -p "$OUT" "$FIG"
 trial=$(ls -d "$STORE"/trials/*/ | head -1)
 cp "$trial/trial.json" "$STORE/launches.jsonl" "$OUT/"
@@ -28,7 +31,7 @@ for sd in "$trial"/seed_*; do
 done
 pol=(); for r in "${runs[@]}"; do pol+=(--policy "$r"); done
 "$T" eval "${pol[@]}" --episodes 1000 --json > "$OUT/eval_across_seeds_nominal.json"
-"$T" eval "${pol[@]}" --episodes 1000 --current --set "current.direction_range_deg=[-50.0, 10.0]" --json > "$OUT/eval_across_seeds_current.json"
+"$T" eval "${pol[@]}" --episodes 1000 --current --set "current.direction_range_deg=[-50.0, 10.0]" --set current.speed_range=[0.0,0.3] --json > "$OUT/eval_across_seeds_current.json"
 "$T" eval "${pol[@]}" --scenario obstacle_free --json > "$OUT/eval_across_seeds_obstacle_free.json"
 "$T" eval "${pol[@]}" --scenarios scenarios/stress.toml --json > "$OUT/eval_across_seeds_stress.json"
 "$T" eval "${pol[@]}" --episodes 1000 > "$OUT/eval_across_seeds_nominal.txt"
