@@ -194,7 +194,7 @@ pub fn learner(
         act: rnd(2),
         reward: rnd(1),
         next_obs: rnd(9),
-        terminated: rnd(1).greater_elem(0.9).float(),
+        discount: rnd(1).lower_equal_elem(0.9).float().mul_scalar(0.99),
         demo: None,
     };
     let mut learners: Vec<Td3> = (0..agents)

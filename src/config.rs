@@ -427,6 +427,9 @@ pub struct Td3Config {
     /// Weight of a behaviour-cloning term on demonstration rows in the actor loss, TD3+BC style
     /// (the Q term is then normalised by its mean magnitude); 0 = plain TD3 (default: 0.0)
     pub bc_weight: f32,
+    /// Steps summed into each replayed return before bootstrapping (`learn::nstep`); 1 = the
+    /// one-step TD3 of the paper (default: 1)
+    pub n_step: u32,
 }
 
 impl Default for Td3Config {
@@ -442,6 +445,7 @@ impl Default for Td3Config {
             noise_clip: 0.5,
             batch_size: 256,
             bc_weight: 0.0,
+            n_step: 1,
         }
     }
 }
@@ -1016,6 +1020,7 @@ impl Config {
         range("train.td3.actor_lr", l.actor_lr, 1e-8, 1.0)?;
         range("train.td3.critic_lr", l.critic_lr, 1e-8, 1.0)?;
         range("train.td3.gamma", l.gamma as f64, 0.0, 1.0)?;
+        range("train.td3.n_step", l.n_step as f64, 1.0, 16.0)?;
         range("train.td3.tau", l.tau as f64, 0.0, 1.0)?;
         range("train.td3.bc_weight", l.bc_weight as f64, 0.0, 1e6)?;
         range("train.td3.policy_delay", l.policy_delay as f64, 1.0, 1000.0)?;

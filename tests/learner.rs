@@ -27,7 +27,7 @@ fn bandit_batch(n: usize, policy: Option<&Td3>, noise: f32, device: &Device) -> 
         act: a,
         reward: r,
         next_obs: s,
-        terminated: Tensor::<2>::ones([n, 1], device),
+        discount: Tensor::<2>::zeros([n, 1], device),
         demo: None,
     };
     (b, mean)
@@ -79,7 +79,7 @@ fn replay_wraps_around_and_samples_stored_rows() {
             act: t.clone(),
             reward: t.clone(),
             next_obs: t.clone(),
-            terminated: t,
+            discount: t,
             demo: None,
         });
     }
@@ -108,7 +108,7 @@ fn replay_tells_whether_it_holds_a_non_finite_transition() {
             act: col(0.1, 1),
             reward: col(reward, 1),
             next_obs: col(0.5, 2),
-            terminated: col(0.0, 1),
+            discount: col(0.0, 1),
             demo: None,
         }
     };
@@ -146,7 +146,7 @@ fn behaviour_cloning_term_pulls_the_actor_to_demonstrated_actions() {
             act: s.clone().neg(),
             reward: Tensor::<2>::ones([2048, 1], &device).neg(),
             next_obs: s.clone(),
-            terminated: Tensor::<2>::ones([2048, 1], &device),
+            discount: Tensor::<2>::zeros([2048, 1], &device),
             demo: Some(if flagged {
                 Tensor::<2>::ones([2048, 1], &device)
             } else {
@@ -221,7 +221,10 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
                 act: col(2, 1),
                 reward: col(1, 2),
                 next_obs: col(9, 3),
-                terminated: col(1, 4).greater_elem(0.8).float(),
+                discount: col(1, 4)
+                    .lower_equal_elem(0.8)
+                    .float()
+                    .mul_scalar(cfg.gamma),
                 demo: (bc > 0.0).then(|| col(1, 5).greater_elem(0.0).float()),
             };
             let (so, sc) = (oracle.update(&b), cpu.update(&b));

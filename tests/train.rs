@@ -26,7 +26,18 @@ fn opts(root: &Path) -> RunOptions {
 
 #[test]
 fn short_training_improves_the_leaders_and_followers_returns() {
-    let cfg = small_task();
+    assert_training_improves_returns(small_task(), "train-learn");
+}
+
+/// The same with three-step returns (`train.td3.n_step`, `learn::nstep`) in the replay.
+#[test]
+fn short_training_with_three_step_returns_improves_the_returns_too() {
+    let mut cfg = small_task();
+    cfg.train.td3.n_step = 3;
+    assert_training_improves_returns(cfg, "train-learn-nstep");
+}
+
+fn assert_training_improves_returns(cfg: shoal::config::Config, tag: &str) {
     let device = Device::flex();
     let p = shoal::sim::env::EnvParams::new(&cfg).unwrap();
     let fresh = new_learners(&cfg, &[p.obs_dim[0], p.obs_dim[1], p.obs_dim[1]], &device);
@@ -40,7 +51,7 @@ fn short_training_improves_the_leaders_and_followers_returns() {
         cfg.seed.wrapping_add(1_000_003),
     )
     .unwrap();
-    let root = TempDir::new("train-learn");
+    let root = TempDir::new(tag);
     let after = run(&cfg, &opts(&root)).unwrap().eval;
     // Returns are negative (penalties); "improves by 25 %" = the penalty shrinks by a quarter.
     // Measured on seeds 0–2: leader −106 → −31…−34, left −81…−87 → −56…−60, right −80…−90 →

@@ -112,7 +112,7 @@ fn clustered_obstacles_stand_beside_the_previous_one_with_a_gap_in_range() {
 }
 
 #[test]
-fn bad_variety_keys_are_refused_with_their_names() {
+fn bad_variety_and_n_step_keys_are_refused_with_their_names() {
     let dir = TempDir::new("variety-keys");
     for (file, body, key) in [
         ("f.toml", "[current]\nfraction = 1.5\n", "current.fraction"),
@@ -131,6 +131,7 @@ fn bad_variety_keys_are_refused_with_their_names() {
             "[obstacles]\ncluster_gap = [10.0, 5.0]\n",
             "obstacles.cluster_gap[1]",
         ),
+        ("n.toml", "[train.td3]\nn_step = 0\n", "train.td3.n_step"),
     ] {
         let cfg = dir.path().join(file);
         std::fs::write(&cfg, body).unwrap();

@@ -285,7 +285,11 @@ fn a_run_loads_its_target_actor_unless_told_the_online_one() {
         burn::tensor::Tensor::<2>::from_data(burn::tensor::TensorData::new(x, [8, d]), &dev)
     };
     let act = |p: &policy::Policy| -> Vec<f32> {
-        p.act(0, obs_of(p)).into_data().to_vec::<f32>().unwrap()
+        p.act(0, obs_of(p))
+            .into_data()
+            .as_slice::<f32>()
+            .unwrap()
+            .to_vec()
     };
     let target = policy::load(&run, &dev).unwrap();
     assert_eq!(

@@ -11,6 +11,7 @@
 
 pub mod deploy;
 pub mod noise;
+pub mod nstep;
 pub mod policy;
 pub mod replay;
 pub mod roles;

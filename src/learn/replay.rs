@@ -14,13 +14,13 @@ enum Field {
     Act,
     Reward,
     NextObs,
-    Terminated,
+    Discount,
     Demo,
 }
 
 /// The ring.
 pub struct Replay {
-    /// obs, act, reward, next_obs, terminated: `capacity × ·` each. Held as `Option` so a write
+    /// obs, act, reward, next_obs, discount: `capacity × ·` each. Held as `Option` so a write
     /// can take the tensor out and hand it to `slice_assign` uniquely owned — burn then writes in
     /// place instead of copying the whole buffer (measured: 120 ms a step at 1e6 rows otherwise).
     fields: [Option<Tensor<2>>; 6],
@@ -104,7 +104,7 @@ impl Replay {
             (Field::Act, &b.act),
             (Field::Reward, &b.reward),
             (Field::NextObs, &b.next_obs),
-            (Field::Terminated, &b.terminated),
+            (Field::Discount, &b.discount),
         ];
         for (f, src) in fields.into_iter().chain(demo.map(|d| (Field::Demo, d))) {
             let d = src.dims()[1];
@@ -136,7 +136,7 @@ impl Replay {
             act: self.field(Field::Act).select(0, idx.clone()),
             reward: self.field(Field::Reward).select(0, idx.clone()),
             next_obs: self.field(Field::NextObs).select(0, idx.clone()),
-            terminated: self.field(Field::Terminated).select(0, idx.clone()),
+            discount: self.field(Field::Discount).select(0, idx.clone()),
             demo: self.demos.then(|| self.field(Field::Demo).select(0, idx)),
         }
     }

@@ -22,7 +22,7 @@ pub mod validate;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use burn::tensor::{Device, Tensor};
+use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::config::{Config, role_of};
 use crate::error::InputError;
@@ -32,9 +32,10 @@ use crate::gpu::device::{DeviceChoice, Opened, open};
 use crate::gpu::launch::to_device;
 use crate::gpu::wgsl_env::WgslEnv;
 use crate::learn::noise::{OuDevice, OuNoise};
+use crate::learn::nstep::{NStep, Step};
 use crate::learn::replay::Replay;
 use crate::learn::roles::act_all;
-use crate::learn::td3::{Batch, Td3, UpdateStats};
+use crate::learn::td3::{Td3, UpdateStats};
 use crate::runlog::RunSummary;
 use crate::sim::env::BatchedEnv;
 use crate::vec_env::{Transition, VecEnv};
@@ -140,6 +141,8 @@ struct Session<'a> {
     env: VecEnv,
     agents: Vec<Td3>,
     replays: Vec<Replay>,
+    /// Each agent's window of its last `train.td3.n_step` steps (the replay gets their returns).
+    nsteps: Vec<NStep>,
     noise: Noise,
     guide: Option<Guide>,
     run_dir: PathBuf,
@@ -208,6 +211,10 @@ impl<'a> Session<'a> {
         let replays: Vec<Replay> = obs_dims
             .iter()
             .map(|d| Replay::new(cap, *d, 2, &device))
+            .collect();
+        let nsteps = obs_dims
+            .iter()
+            .map(|_| NStep::new(t.td3.n_step as usize, t.td3.gamma))
             .collect();
         let sigma = explore::sigmas(n, t.ou_sigma, t.ou_sigma_max);
         let (alpha, mu) = (t.ou_alpha, t.ou_mu);
@@ -279,6 +286,7 @@ impl<'a> Session<'a> {
             env,
             agents,
             replays,
+            nsteps,
             noise,
             guide,
             run_dir,
@@ -385,12 +393,18 @@ impl<'a> Session<'a> {
     }
 
     /// Stores the step's transitions: one batch per agent, its vehicles' rows stacked
-    /// (demonstration rows flagged).
+    /// (demonstration rows flagged), through the agent's n-step window.
     fn store(&mut self, obs: &Tensor<2>, actions: &Tensor<2>, tr: &Transition) {
         let cfg = self.cfg;
         let p = self.env.params();
         let (n, nveh) = (cfg.envs as usize, p.nveh);
-        for (r, replay) in self.replays.iter_mut().enumerate() {
+        // Which rows' episodes ended (terminated or truncated): only the n-step sums need it.
+        let ended = (cfg.train.td3.n_step > 1).then(|| {
+            let e: Vec<f32> = tr.ended.iter().map(|e| *e as u8 as f32).collect();
+            Tensor::<2>::from_data(TensorData::new(e, [n, 1]), &self.device)
+        });
+        let windows = self.nsteps.iter_mut();
+        for ((r, replay), window) in self.replays.iter_mut().enumerate().zip(windows) {
             let vs: Vec<usize> = (0..nveh).filter(|v| role_of(cfg, *v) == r).collect();
             if vs.is_empty() {
                 continue;
@@ -401,14 +415,18 @@ impl<'a> Session<'a> {
             };
             let cat =
                 |f: &dyn Fn(usize) -> Tensor<2>| Tensor::cat(vs.iter().map(|v| f(*v)).collect(), 0);
-            replay.push(&Batch {
+            let step = Step {
                 obs: cat(&|v| cols(obs, v)),
                 act: cat(&|v| actions.clone().slice([0..n, 2 * v..2 * v + 2])),
                 reward: cat(&|v| tr.reward.clone().slice([0..n, v..v + 1])),
                 next_obs: cat(&|v| cols(&tr.final_obs, v)),
                 terminated: cat(&|_| tr.terminated.clone()),
+                ended: ended.as_ref().map(|e| cat(&|_| e.clone())),
                 demo: self.guide.as_ref().map(|g| cat(&|_| g.flags.clone())),
-            });
+            };
+            if let Some(b) = window.push(step) {
+                replay.push(&b);
+            }
         }
     }
 

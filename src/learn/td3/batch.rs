@@ -14,8 +14,10 @@ pub struct Batch {
     pub reward: Tensor<2>,
     /// `B × obs_dim`: the observation the step reached (the env's `final_obs`).
     pub next_obs: Tensor<2>,
-    /// `B × 1`: 1 where the step terminated the episode (not where it was truncated).
-    pub terminated: Tensor<2>,
+    /// `B × 1`: the factor of the bootstrapped value in the TD target: `γ^k` for a `k`-step
+    /// return (`train.td3.n_step`) that ended without termination (a truncation bootstraps),
+    /// 0 where the episode terminated within it.
+    pub discount: Tensor<2>,
     /// `B × 1`: 1 where the action was a demonstration's (`train.guide_envs`); `None` = none.
     pub demo: Option<Tensor<2>>,
 }

@@ -461,8 +461,8 @@ pub struct HostBatch<'a> {
     pub reward: &'a [f32],
     /// `rows × obs`.
     pub next_obs: &'a [f32],
-    /// `rows`, 1 = terminated.
-    pub terminated: &'a [f32],
+    /// `rows`: the bootstrap factor (`γ^k`, 0 where the episode terminated; [`crate::learn::td3::Batch::discount`]).
+    pub discount: &'a [f32],
     /// `rows`, 1 = a demonstration's action.
     pub demo: Option<&'a [f32]>,
 }
@@ -586,7 +586,7 @@ impl Learner {
         resize(&mut self.y, rows);
         for r in 0..rows {
             let t = c1.out[r].min(c2.out[r]);
-            self.y[r] = b.reward[r] + (1.0 - b.terminated[r]) * (t * cfg.gamma);
+            self.y[r] = b.reward[r] + b.discount[r] * t;
         }
 
         // ── critics, on two threads ──

@@ -7,8 +7,10 @@
 //!
 //! Networks: two hidden ReLU layers (400, 300 in the paper); the actor ends in `tanh` (actions are
 //! normalised to `[-1, 1]`, mapped to thrust and rudder by the environment). The TD target
-//! `y = r + γ (1 − terminated) min(Q1', Q2')(s', clip(μ'(s') + clip(ε, ±c), ±1))` bootstraps through
-//! truncation: a time limit is not a terminal state.
+//! `y = R + D · min(Q1', Q2')(s', clip(μ'(s') + clip(ε, ±c), ±1))` takes the return `R` and the
+//! discount `D` from the batch: for the one-step return `R = r` and `D = γ (1 − terminated)`, for
+//! `train.td3.n_step` = k the collector's k-step sums ([`crate::learn::nstep`]). It bootstraps
+//! through truncation: a time limit is not a terminal state.
 
 pub mod batch;
 pub mod cpu;
@@ -502,8 +504,7 @@ impl BurnParts {
         let next_act =
             (self.actor_target.forward(b.next_obs.clone()).tanh() + eps).clamp(-1.0, 1.0);
         let (t1, t2) = self.critic_target.forward(b.next_obs.clone(), next_act);
-        let not_done = b.terminated.clone().neg().add_scalar(1.0);
-        let y = b.reward.clone() + not_done * t1.min_pair(t2).mul_scalar(cfg.gamma);
+        let y = b.reward.clone() + b.discount.clone() * t1.min_pair(t2);
 
         // ── critic ──
         let (obs, act, y) = (
@@ -737,14 +738,14 @@ impl Engine for CpuParts {
             host(b.act.clone()),
             host(b.reward.clone()),
         );
-        let (next_obs, terminated) = (host(b.next_obs.clone()), host(b.terminated.clone()));
+        let (next_obs, discount) = (host(b.next_obs.clone()), host(b.discount.clone()));
         let demo = b.demo.clone().map(host);
         let hb = cpu::HostBatch {
             obs: &obs,
             act: &act,
             reward: &reward,
             next_obs: &next_obs,
-            terminated: &terminated,
+            discount: &discount,
             demo: demo.as_deref(),
         };
         self.learner.update(&hb, cfg, updates, key)
