@@ -2,13 +2,14 @@
 # Evidence for the main job's CPU recipe over seeds (issue 13, item 7), from the store of
 # `python -m shoal.sweep --spec sweeps/main_cpu_seeds.toml` (default runs/sweeps/main_cpu_seeds):
 # copies each seed's small files (config.toml, metrics.csv, validation.csv, eval.json,
-# summary.json) and the sweep's trial.json / launches.jsonl into docs/results/main_cpu/, evaluates
+# summary.json) and the sweep's trial.json / launches.jsonl into docs/results/NAME/, evaluates
 # the seeds together on 1 000 random episodes with and without current and on the paper's
 # obstacle-free scenarios (IQM and bootstrap interval across seeds), prints the validation
-# statistics and draws validation success against wall time (docs/figures/main_cpu/).
+# statistics and draws validation success against wall time (docs/figures/NAME/).
 #   bash scripts/main_job_results.sh [STORE [NAME]]
 # NAME (default main_cpu) names the folders docs/results/NAME and docs/figures/NAME, so another
-# recipe's sweep (sweeps/main_cpu_varied_seeds.toml: NAME main_cpu_varied) gets the same evidence.
+# recipe's sweep gets the same evidence (docs/results/main_cpu: the main job's recipe since
+# 2026-12-16; docs/results/main_cpu_standard: the standard-distribution recipe before it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STORE=${1:-runs/sweeps/main_cpu_seeds}

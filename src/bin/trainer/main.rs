@@ -486,8 +486,14 @@ fn train(a: TrainArgs) -> Result<(), InputError> {
                 device = DeviceChoice::Cpu;
                 let cfg = Config::embedded_main_cpu();
                 println!(
-                    "main job on the CPU (no GPU adapter, or --device cpu): the CPU recipe, configs/main_cpu.toml (approach-1 recipe: {} envs, extended observation, V_d {} m/s, {:?} networks, {} min, best checkpoint on validation); on a GPU it trains configs/default.toml (Table 3, 4096 envs)",
-                    cfg.envs, cfg.env.desired_speed, cfg.train.td3.hidden, cfg.train.minutes
+                    "main job on the CPU (no GPU adapter, or --device cpu): the CPU recipe, configs/main_cpu.toml (approach-1 recipe: {} envs, extended observation, V_d {} m/s, {:?} networks, current in {:.0} % of the episodes, {}-{} obstacles, {} min, best checkpoint on validation); on a GPU it trains configs/default.toml (Table 3, 4096 envs)",
+                    cfg.envs,
+                    cfg.env.desired_speed,
+                    cfg.train.td3.hidden,
+                    100.0 * cfg.current.fraction * cfg.current.enabled as u8 as f32,
+                    cfg.obstacles.min_count(),
+                    cfg.obstacles.count,
+                    cfg.train.minutes
                 );
                 (cfg, "<embedded configs/main_cpu.toml>".to_string())
             }
