@@ -18,7 +18,7 @@ fn main() {
         act: rnd(256, 2),
         reward: rnd(256, 1),
         next_obs: rnd(256, 9),
-        terminated: rnd(256, 1),
+        discount: rnd(256, 1),
         demo: None,
     };
     for _ in 0..5 {
