@@ -12,6 +12,8 @@ a summary: mean success after convergence and the share of consecutive checkpoin
 import argparse, csv, json, os, re, subprocess, sys, tempfile
 from pathlib import Path
 
+from validation_stats import after_convergence
+
 ROLES = ("leader", "left", "right")
 
 
@@ -71,17 +73,17 @@ def summarize(rows):
     for actor in ("online", "target"):
         for run in sorted({r["run"] for r in rows}):
             s = [r for r in rows if r["run"] == run and r["actor"] == actor]
-            first = next((i for i, r in enumerate(s) if r["success"] >= 0.9), None)
-            if first is None:
+            conv = after_convergence([r["success"] for r in s])
+            if conv is None:
                 print(f"{actor:6} {run}: never >= 90 %")
                 continue
+            first, d = conv
             tail = s[first:]
-            pairs = list(zip(tail, tail[1:]))
-            within = sum(abs(x["success"] - y["success"]) <= 0.05 for x, y in pairs)
+            within = sum(x <= 5 for x in d)
             mean = sum(r["success"] for r in tail) / len(tail)
-            worst = max(abs(x["success"] - y["success"]) for x, y in pairs) if pairs else 0
+            worst = max(d) / 100 if d else 0
             print(f"{actor:6} {run}: from step {tail[0]['step']}: mean success {mean:.3f}, "
-                  f"{within}/{len(pairs)} pairs within 5 points, largest swing {worst:.3f}")
+                  f"{within}/{len(d)} pairs within 5 points, largest swing {worst:.3f}")
 
 
 if __name__ == "__main__":

@@ -7,19 +7,29 @@ mean validation success over the checkpoints in the second half of the budget.
 
     scripts/matched_budget.py --step 120000 --out DIR A=RUN1,RUN2 B=RUN3,RUN4
 """
-import argparse, csv, json, os, subprocess, sys
+import argparse, csv, json, os, subprocess
 from pathlib import Path
 
+from validation_stats import pick_best
 
-def best_upto(run: Path, step: int, max_rmse: float = 3.0):
+
+def best_upto(run: Path, step: int):
     rows = [r for r in csv.DictReader(open(run / "validation.csv")) if int(r["step"]) <= step]
-    ok = [r for r in rows if float(r["formation_dist_rmse_m"]) <= max_rmse]
-    if ok:
-        best = max(ok, key=lambda r: (float(r["success_rate"]), -int(r["step"])))
-    else:
-        best = min(rows, key=lambda r: float(r["formation_dist_rmse_m"]))
+    best = pick_best(rows)
     late = [float(r["success_rate"]) for r in rows if int(r["step"]) > step // 2]
     return int(best["step"]), float(best["success_rate"]), sum(late) / max(len(late), 1)
+
+
+def evaluate(trainer, pols, out_dir: Path, name: str):
+    """`trainer eval` of the policies across seeds on 1 000 evaluation episodes, without and with
+    current; writes eval_NAME_{nominal,current}.json and returns the two parsed objects."""
+    res = {}
+    for cond, extra in (("nominal", []), ("current", ["--current"])):
+        out = subprocess.run([trainer, "eval", *pols, "--episodes", "1000", *extra, "--json"],
+                             check=True, capture_output=True, text=True).stdout
+        (out_dir / f"eval_{name}_{cond}.json").write_text(out)
+        res[cond] = json.loads(out)
+    return res
 
 
 def main():
@@ -41,11 +51,7 @@ def main():
         res = {"runs": [str(r) for r in runs], "picked_step": [p[0] for p in picks],
                "picked_validation_success": [p[1] for p in picks],
                "mean_validation_success_second_half": [p[2] for p in picks]}
-        for cond, extra in (("nominal", []), ("current", ["--current"])):
-            out = subprocess.run([a.trainer, "eval", *pols, "--episodes", "1000", *extra, "--json"],
-                                 check=True, capture_output=True, text=True).stdout
-            (a.out / f"eval_{name}_{cond}.json").write_text(out)
-            j = json.loads(out)
+        for cond, j in evaluate(a.trainer, pols, a.out, name).items():
             acc = j["across_seeds"] if "across_seeds" in j else None
             if acc:
                 res[cond] = {k: acc[k] for k in ("success_rate", "collision_rate",

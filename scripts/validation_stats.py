@@ -19,6 +19,24 @@ def rows(run):
     return [dict(zip(head, map(float, l.split(",")))) for l in lines[1:] if l]
 
 
+def after_convergence(success, level=0.90):
+    """The index of the first value >= level and the |Δ| in points between consecutive values
+    from it on; None if none reaches it."""
+    start = next((i for i, x in enumerate(success) if x >= level), None)
+    if start is None:
+        return None
+    return start, [abs(success[i + 1] - success[i]) * 100 for i in range(start, len(success) - 1)]
+
+
+def pick_best(rows, max_rmse=3.0, success="success_rate", rmse="formation_dist_rmse_m"):
+    """The training's rule (train::validate): the highest success among rows whose formation
+    distance RMS is within max_rmse (the earliest on ties), else the lowest RMS."""
+    ok = [r for r in rows if float(r[rmse]) <= max_rmse]
+    if ok:
+        return max(ok, key=lambda r: (float(r[success]), -int(r["step"])))
+    return min(rows, key=lambda r: float(r[rmse]))
+
+
 def stats(run):
     r = rows(run)
     out = {"run": str(run), "checkpoints": len(r)}
@@ -32,9 +50,9 @@ def stats(run):
         b = next(x for x in r if int(x["step"]) == step)
         out["best"] = {"step": step, "minutes": round(b["wall_s"] / 60, 2),
                        "success": b["success_rate"], "dist_rmse_m": b["formation_dist_rmse_m"]}
-    start = next((i for i, x in enumerate(r) if x["success_rate"] >= 0.90), None)
-    if start is not None and len(r) - start >= 2:
-        d = [abs(r[i + 1]["success_rate"] - r[i]["success_rate"]) * 100 for i in range(start, len(r) - 1)]
+    conv = after_convergence([x["success_rate"] for x in r])
+    if conv is not None and conv[1]:
+        start, d = conv
         out["after_90"] = {"pairs": len(d), "max_abs_delta_points": round(max(d), 2),
                            "median_abs_delta_points": round(statistics.median(d), 2),
                            "share_within_5_points": round(sum(x <= 5 for x in d) / len(d), 3),

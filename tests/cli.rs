@@ -6,13 +6,7 @@
 use std::path::Path;
 
 mod common;
-use common::{TempDir, assert_input_error, stderr, trainer};
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
-}
+use common::{TempDir, assert_input_error, stderr, trainer, write};
 
 #[test]
 fn rollout_runs_on_the_smoke_config() {

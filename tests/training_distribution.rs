@@ -1,10 +1,11 @@
 //! The training distribution's variety on the CPU reference (the WGSL twin is held to it by
 //! `wgsl_equivalence`): current in a share of the episodes, a random obstacle count, clustered
-//! obstacles with bounded gaps, the defaults keeping the standard layout, and bad keys refused.
+//! obstacles with bounded gaps, the defaults keeping the standard layout, and bad keys refused
+//! (these and the learner's new `train.td3.n_step` and `train.eval_actor`).
 
 mod common;
 
-use common::{TempDir, assert_input_error, trainer};
+use common::{TempDir, assert_input_error, trainer, write};
 use shoal::config::Config;
 use shoal::sim::env::{BatchedEnv, random_actions};
 
@@ -112,7 +113,7 @@ fn clustered_obstacles_stand_beside_the_previous_one_with_a_gap_in_range() {
 }
 
 #[test]
-fn bad_variety_and_n_step_keys_are_refused_with_their_names() {
+fn bad_variety_n_step_and_eval_actor_keys_are_refused_with_their_names() {
     let dir = TempDir::new("variety-keys");
     for (file, body, key) in [
         ("f.toml", "[current]\nfraction = 1.5\n", "current.fraction"),
@@ -132,10 +133,13 @@ fn bad_variety_and_n_step_keys_are_refused_with_their_names() {
             "obstacles.cluster_gap[1]",
         ),
         ("n.toml", "[train.td3]\nn_step = 0\n", "train.td3.n_step"),
+        (
+            "a.toml",
+            "[train]\neval_actor = \"polyak\"\n",
+            "train.eval_actor",
+        ),
     ] {
-        let cfg = dir.path().join(file);
-        std::fs::write(&cfg, body).unwrap();
-        let cfg = cfg.display().to_string();
+        let cfg = write(dir.path(), file, body);
         let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
         assert_input_error(&o, &[file, key]);
     }

@@ -10,7 +10,9 @@ use shoal::train::validate::{self, Row};
 
 const TINY: &str = "envs = 4\nobservation = \"extended\"\n[env]\nmax_steps = 40\n[train]\nsteps = 120\nlearning_starts = 64\nlog_every = 20\ncheckpoint_every = 30\nvalidate_episodes = 6\nvalidate_max_dist_rmse = 1000.0\neval_episodes = 4\n[train.td3]\nhidden = [16, 16]\nbatch_size = 32\n";
 
-fn train(
+/// `trainer train --device cpu --config DIR/c.toml --out DIR/runs EXTRA…` on `config`; returns the
+/// runs folder and the output, whatever the exit status.
+fn train_output(
     dir: &std::path::Path,
     config: &str,
     extra: &[&str],
@@ -29,9 +31,18 @@ fn train(
     ];
     args.extend_from_slice(extra);
     let o = trainer(&args);
+    (runs, o)
+}
+
+/// [`train_output`] that must succeed; returns its run directory.
+fn train(
+    dir: &std::path::Path,
+    config: &str,
+    extra: &[&str],
+) -> (std::path::PathBuf, std::process::Output) {
+    let (runs, o) = train_output(dir, config, extra);
     assert!(o.status.success(), "{}", stderr(&o));
-    let run = first_run(&runs);
-    (run, o)
+    (first_run(&runs), o)
 }
 
 fn best_step(run: &std::path::Path) -> u64 {
@@ -243,9 +254,6 @@ fn the_main_job_on_the_cpu_trains_the_cpu_recipe_and_says_so_first() {
 #[test]
 fn bad_validation_keys_are_one_line_naming_the_key_before_any_run_directory() {
     let dir = TempDir::new("val-bad");
-    let cfg = dir.join("c.toml");
-    std::fs::write(&cfg, TINY).unwrap();
-    let runs = dir.join("runs");
     for (set, key) in [
         ("train.validate_episodes=2000000", "train.validate_episodes"),
         (
@@ -253,17 +261,7 @@ fn bad_validation_keys_are_one_line_naming_the_key_before_any_run_directory() {
             "train.validate_max_dist_rmse",
         ),
     ] {
-        let o = trainer(&[
-            "train",
-            "--device",
-            "cpu",
-            "--config",
-            cfg.to_str().unwrap(),
-            "--out",
-            runs.to_str().unwrap(),
-            "--set",
-            set,
-        ]);
+        let (runs, o) = train_output(&dir, TINY, &["--set", set]);
         common::assert_input_error(&o, &[key]);
         assert!(!runs.exists(), "no run directory on an input error");
     }

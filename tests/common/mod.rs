@@ -11,6 +11,13 @@ pub fn trainer(args: &[&str]) -> Output {
         .expect("run trainer")
 }
 
+/// Writes `text` to `dir/name`; returns the path as a string (for command lines).
+pub fn write(dir: &std::path::Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
 /// Its stderr as text.
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
