@@ -430,6 +430,9 @@ pub struct Td3Config {
     /// Steps summed into each replayed return before bootstrapping (`learn::nstep`); 1 = the
     /// one-step TD3 of the paper (default: 1)
     pub n_step: u32,
+    /// Layer normalisation (no learned gain or bias) after each hidden linear layer of the
+    /// critics, before the ReLU; the actor is unchanged (default: false)
+    pub critic_layer_norm: bool,
 }
 
 impl Default for Td3Config {
@@ -446,6 +449,7 @@ impl Default for Td3Config {
             batch_size: 256,
             bc_weight: 0.0,
             n_step: 1,
+            critic_layer_norm: false,
         }
     }
 }

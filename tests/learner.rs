@@ -178,7 +178,7 @@ fn behaviour_cloning_term_pulls_the_actor_to_demonstrated_actions() {
 /// The CPU path's hand-written update (`shoal::learn::td3::cpu`) against burn's autodiff learner, the
 /// oracle: from the same weights and on the same batches, eight updates (four actor and target
 /// updates) give the same losses and the same networks, with and without the behaviour-cloning
-/// term. A wrong gradient, Adam step or schedule moves the parameters by ~1e-3 or more after one
+/// term, and with the critics' layer normalisation (`train.td3.critic_layer_norm`). A wrong gradient, Adam step or schedule moves the parameters by ~1e-3 or more after one
 /// update (the learning rates); float reassociation stays near 1e-6.
 #[test]
 fn hand_written_cpu_update_matches_burns_autodiff() {
@@ -189,12 +189,13 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             "{what}: burn {a} vs cpu {b}"
         );
     };
-    for bc in [0.0f32, 2.5] {
+    for (bc, norm) in [(0.0f32, false), (2.5, false), (0.0, true)] {
         let cfg = Td3Config {
             hidden: [64, 48],
             critic_lr: 1e-3,
             batch_size: 96,
             bc_weight: bc,
+            critic_layer_norm: norm,
             ..Td3Config::default()
         };
         let mut oracle =
@@ -202,6 +203,13 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
         let mut cpu = Td3::new(9, 2, cfg.clone(), &device).seeded(5, 1);
         assert!(cpu.engine() == LearnerEngine::Cpu && oracle.engine() == LearnerEngine::Burn);
         cpu.start_from(&oracle);
+        // The same networks without the critics' layer normalisation: it must change the update.
+        let plain_cfg = Td3Config {
+            critic_layer_norm: !norm,
+            ..cfg.clone()
+        };
+        let mut plain = Td3::new(9, 2, plain_cfg, &device).seeded(5, 1);
+        plain.start_from(&oracle);
         assert_eq!(cpu.actor_params(), oracle.actor_params());
         let start = cpu.actor_params();
         for u in 0..8u64 {
@@ -228,6 +236,11 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
                 demo: (bc > 0.0).then(|| col(1, 5).greater_elem(0.0).float()),
             };
             let (so, sc) = (oracle.update(&b), cpu.update(&b));
+            let sp = plain.update(&b);
+            assert!(
+                (sp.critic_loss - sc.critic_loss).abs() > 1e-4 * sc.critic_loss.abs(),
+                "update {u}: the critic loss is the same with and without layer norm"
+            );
             close(so.critic_loss, sc.critic_loss, "critic loss");
             close(so.q_mean, sc.q_mean, "mean Q");
             assert_eq!(so.actor_loss.is_some(), sc.actor_loss.is_some(), "schedule");
@@ -248,7 +261,7 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
         let dc = max_diff(oracle.critic_params(), cpu.critic_params());
         assert!(
             da < 1e-5 && dc < 1e-5,
-            "bc {bc}: actor differs by {da}, critics by {dc}"
+            "bc {bc}, layer norm {norm}: actor differs by {da}, critics by {dc}"
         );
         let obs = Tensor::<2>::random([32, 9], Distribution::Uniform(-1.0, 1.0), &device);
         let (ao, ac) = (oracle.act(obs.clone()), cpu.act(obs.clone()));

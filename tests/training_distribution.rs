@@ -134,6 +134,11 @@ fn bad_variety_n_step_and_eval_actor_keys_are_refused_with_their_names() {
         ),
         ("n.toml", "[train.td3]\nn_step = 0\n", "train.td3.n_step"),
         (
+            "l.toml",
+            "[train.td3]\ncritic_layer_norm = 1\n",
+            "train.td3.critic_layer_norm",
+        ),
+        (
             "a.toml",
             "[train]\neval_actor = \"polyak\"\n",
             "train.eval_actor",

@@ -14,6 +14,10 @@
 //! `l1.weight [in, h1]`, `l1.bias [h1]`, `l2.weight [h1, h2]`, `l2.bias`, `l3.weight [h2, out]`,
 //! `l3.bias` — so they move to and from the burn modules (for acting, evaluation and checkpoints)
 //! by position.
+//!
+//! With `train.td3.critic_layer_norm` the critics normalise each hidden layer's pre-activation
+//! per row (zero mean, unit variance, ε = 1e-5, no learned gain or bias) before the ReLU
+//! ([`Net::norm`]); the layout is unchanged, so such a critic's files are an ordinary network's.
 
 use crate::config::Td3Config;
 use crate::learn::td3::batch::UpdateStats;
@@ -26,6 +30,9 @@ pub struct Net {
     pub p: Vec<Vec<f32>>,
     /// `[in, h1, h2, out]`.
     pub dims: [usize; 4],
+    /// Whether the hidden layers are layer-normalised before their ReLU (the critics with
+    /// `train.td3.critic_layer_norm`).
+    pub norm: bool,
 }
 
 impl Net {
@@ -39,7 +46,11 @@ impl Net {
         let dims = [input, h1, h2, output];
         let ok = (0..3)
             .all(|l| p[2 * l].len() == dims[l] * dims[l + 1] && p[2 * l + 1].len() == dims[l + 1]);
-        ok.then_some(Net { p, dims })
+        ok.then_some(Net {
+            p,
+            dims,
+            norm: false,
+        })
     }
 
     /// Zeros shaped like `self` (gradients, Adam moments).
@@ -100,6 +111,11 @@ struct Cache {
     h1: Vec<f32>,
     h2: Vec<f32>,
     out: Vec<f32>,
+    // With layer normalisation: the normalised pre-activations and each row's 1 / σ.
+    n1: Vec<f32>,
+    n2: Vec<f32>,
+    inv1: Vec<f32>,
+    inv2: Vec<f32>,
     // Backward scratch.
     d2: Vec<f32>,
     d1: Vec<f32>,
@@ -131,6 +147,40 @@ fn relu_mask(d: &mut [f32], h: &[f32]) {
     }
 }
 
+/// Layer normalisation's epsilon (burn's `LayerNorm` default).
+const LN_EPS: f32 = 1e-5;
+
+/// Each row of `z` (`rows × n`) normalised in place to zero mean and unit (biased) variance;
+/// the normalised rows are also copied to `xhat`, each row's `1 / √(var + ε)` to `inv`.
+fn layer_norm(z: &mut [f32], rows: usize, xhat: &mut Vec<f32>, inv: &mut Vec<f32>) {
+    let n = z.len() / rows;
+    resize(inv, rows);
+    for r in 0..rows {
+        let row = &mut z[r * n..(r + 1) * n];
+        let mean = row.iter().sum::<f32>() / n as f32;
+        let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / n as f32;
+        let k = 1.0 / (var + LN_EPS).sqrt();
+        row.iter_mut().for_each(|v| *v = (*v - mean) * k);
+        inv[r] = k;
+    }
+    xhat.clear();
+    xhat.extend_from_slice(z);
+}
+
+/// The backward pass of [`layer_norm`]: `d` (`dL/dx̂`, `rows × n`) becomes `dL/dz` in place,
+/// `(1/σ) · (d − mean(d) − x̂ · mean(d ⊙ x̂))` per row.
+fn layer_norm_backward(d: &mut [f32], xhat: &[f32], inv: &[f32], rows: usize) {
+    let n = d.len() / rows;
+    for r in 0..rows {
+        let (dr, xr) = (&mut d[r * n..(r + 1) * n], &xhat[r * n..(r + 1) * n]);
+        let md = dr.iter().sum::<f32>() / n as f32;
+        let mdx = dr.iter().zip(xr).map(|(d, x)| d * x).sum::<f32>() / n as f32;
+        for (d, x) in dr.iter_mut().zip(xr) {
+            *d = inv[r] * (*d - md - x * mdx);
+        }
+    }
+}
+
 /// `x (rows × in) → out (rows × out)`, keeping the hidden activations in `c`.
 fn forward(net: &Net, x: &[f32], rows: usize, c: &mut Cache) {
     let [i, h1, h2, o] = net.dims;
@@ -140,9 +190,15 @@ fn forward(net: &Net, x: &[f32], rows: usize, c: &mut Cache) {
     resize(&mut c.out, rows * o);
     fill_rows(&mut c.h1, &p[1], rows);
     matmul(&mut c.h1, x, &p[0], (rows, i, h1), false, false, true);
+    if net.norm {
+        layer_norm(&mut c.h1, rows, &mut c.n1, &mut c.inv1);
+    }
     relu_inplace(&mut c.h1);
     fill_rows(&mut c.h2, &p[3], rows);
     matmul(&mut c.h2, &c.h1, &p[2], (rows, h1, h2), false, false, true);
+    if net.norm {
+        layer_norm(&mut c.h2, rows, &mut c.n2, &mut c.inv2);
+    }
     relu_inplace(&mut c.h2);
     fill_rows(&mut c.out, &p[5], rows);
     matmul(&mut c.out, &c.h2, &p[4], (rows, h2, o), false, false, true);
@@ -196,6 +252,9 @@ fn backward(
         }
         relu_mask(d2, &c.h2[r * h2..(r + 1) * h2]);
     }
+    if net.norm {
+        layer_norm_backward(&mut c.d2, &c.n2, &c.inv2, rows);
+    }
     if let Some(g) = grads.as_deref_mut() {
         matmul(&mut g[2], &c.h1, &c.d2, (h1, rows, h2), true, false, false);
         col_sums(&mut g[3], &c.d2, rows);
@@ -203,6 +262,9 @@ fn backward(
     resize(&mut c.d1, rows * h1);
     matmul(&mut c.d1, &c.d2, &p[2], (rows, h2, h1), false, true, false);
     relu_mask(&mut c.d1, &c.h1);
+    if net.norm {
+        layer_norm_backward(&mut c.d1, &c.n1, &c.inv1, rows);
+    }
     if let Some(g) = grads {
         matmul(&mut g[0], x, &c.d1, (i, rows, h1), true, false, false);
         col_sums(&mut g[1], &c.d1, rows);
@@ -339,6 +401,8 @@ pub struct Learner {
     x: Vec<f32>,
     y: Vec<f32>,
     pi: Vec<f32>,
+    /// Whether the critics (and their targets) are layer-normalised.
+    critic_norm: bool,
 }
 
 /// Row ranges of the two halves of a batch.
@@ -479,8 +543,11 @@ fn concat(out: &mut Vec<f32>, obs: &[f32], act: &[f32], rows: usize) {
 }
 
 impl Learner {
-    /// A learner from initial networks (the targets start as copies).
-    pub fn new(actor: Net, q1: Net, q2: Net) -> Learner {
+    /// A learner from initial networks (the targets start as copies); `critic_norm` makes the
+    /// critics layer-normalised ([`Net::norm`]).
+    pub fn new(actor: Net, mut q1: Net, mut q2: Net, critic_norm: bool) -> Learner {
+        q1.norm = critic_norm;
+        q2.norm = critic_norm;
         Learner {
             actor_target: actor.clone(),
             critic_targets: [q1.clone(), q2.clone()],
@@ -494,6 +561,7 @@ impl Learner {
             x: Vec::new(),
             y: Vec::new(),
             pi: Vec::new(),
+            critic_norm,
         }
     }
 
@@ -524,8 +592,12 @@ impl Learner {
         ]
     }
 
-    /// Replaces the networks (same order as [`Learner::nets`]).
-    pub fn set_nets(&mut self, [a, q1, q2, at, q1t, q2t]: [Net; 6]) {
+    /// Replaces the networks (same order as [`Learner::nets`]); the critics keep this learner's
+    /// normalisation.
+    pub fn set_nets(&mut self, [a, mut q1, mut q2, at, mut q1t, mut q2t]: [Net; 6]) {
+        for q in [&mut q1, &mut q2, &mut q1t, &mut q2t] {
+            q.norm = self.critic_norm;
+        }
         self.actor = a;
         self.critics[0].net = q1;
         self.critics[1].net = q2;

@@ -62,9 +62,23 @@ impl Mlp {
 
     /// Forward pass without an output activation.
     pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
-        self.l3
-            .forward(relu(self.l2.forward(relu(self.l1.forward(x)))))
+        self.forward_norm(x, false)
     }
+
+    /// Forward pass, the hidden pre-activations layer-normalised first when `norm` (the critics
+    /// with `train.td3.critic_layer_norm`; [`cpu`] documents the normalisation).
+    pub fn forward_norm(&self, x: Tensor<2>, norm: bool) -> Tensor<2> {
+        let ln = |z: Tensor<2>| if norm { layer_norm(z) } else { z };
+        let h1 = relu(ln(self.l1.forward(x)));
+        self.l3.forward(relu(ln(self.l2.forward(h1))))
+    }
+}
+
+/// Each row to zero mean and unit (biased) variance, ε = 1e-5, no gain or bias.
+fn layer_norm(z: Tensor<2>) -> Tensor<2> {
+    let centred = z.clone() - z.mean_dim(1);
+    let var = centred.clone().powi_scalar(2).mean_dim(1);
+    centred / var.add_scalar(1e-5).sqrt()
 }
 
 /// The twin critics, one module so one optimiser steps both.
@@ -75,9 +89,12 @@ pub struct Twin {
 }
 
 impl Twin {
-    fn forward(&self, obs: Tensor<2>, act: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+    fn forward(&self, obs: Tensor<2>, act: Tensor<2>, norm: bool) -> (Tensor<2>, Tensor<2>) {
         let x = Tensor::cat(vec![obs, act], 1);
-        (self.q1.forward(x.clone()), self.q2.forward(x))
+        (
+            self.q1.forward_norm(x.clone(), norm),
+            self.q2.forward_norm(x, norm),
+        )
     }
 }
 
@@ -248,6 +265,7 @@ impl Td3 {
                 net(&actor, obs_dim, act_dim),
                 net(&critic.q1, obs_dim + act_dim, 1),
                 net(&critic.q2, obs_dim + act_dim, 1),
+                cfg.critic_layer_norm,
             );
             Box::new(CpuParts {
                 learner: Box::new(learner),
@@ -503,7 +521,10 @@ impl BurnParts {
             .clamp(-cfg.noise_clip, cfg.noise_clip);
         let next_act =
             (self.actor_target.forward(b.next_obs.clone()).tanh() + eps).clamp(-1.0, 1.0);
-        let (t1, t2) = self.critic_target.forward(b.next_obs.clone(), next_act);
+        let norm = cfg.critic_layer_norm;
+        let (t1, t2) = self
+            .critic_target
+            .forward(b.next_obs.clone(), next_act, norm);
         let y = b.reward.clone() + b.discount.clone() * t1.min_pair(t2);
 
         // ── critic ──
@@ -512,7 +533,7 @@ impl BurnParts {
             b.act.clone().autodiff(),
             y.autodiff(),
         );
-        let (q1, q2) = self.critic.forward(obs.clone(), act);
+        let (q1, q2) = self.critic.forward(obs.clone(), act, norm);
         let l1 = (q1.clone() - y.clone()).powi_scalar(2).mean();
         let l2 = (q2 - y).powi_scalar(2).mean();
         let loss = (l1 + l2).mul_scalar(0.5);
@@ -528,7 +549,7 @@ impl BurnParts {
         if (updates + 1).is_multiple_of(cfg.policy_delay as u64) {
             let pi = self.actor.forward(obs.clone()).tanh();
             let x = Tensor::cat(vec![obs, pi.clone()], 1);
-            let q = self.critic.q1.forward(x);
+            let q = self.critic.q1.forward_norm(x, norm);
             let loss = match &b.demo {
                 Some(demo) if cfg.bc_weight > 0.0 => {
                     // TD3+BC (Fujimoto & Gu 2021): −Q / max(mean|Q|, 1) + w · mean(demo · ‖π(s) − a‖²).
