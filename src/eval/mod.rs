@@ -623,6 +623,9 @@ pub fn evaluate(
 
 impl std::fmt::Display for EvalMetrics {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.episodes == 0 {
+            return write!(f, "eval over 0 episodes: no rates to report");
+        }
         write!(
             f,
             "eval over {} episodes: success {:.1}% | collision {:.1}% (obstacle {:.1}%, AUV {:.1}%) | timeout {:.1}% | left arena {:.1}% | formation RMS {:.2} m, {:.1}° | return leader {:.1}, left {:.1}, right {:.1}",
@@ -663,5 +666,16 @@ impl EvalMetrics {
             out.push_str(&format!("  {name:<26} {v}\n"));
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// `train.eval_episodes = 0` (no final evaluation) prints a line without NaN rates.
+    #[test]
+    fn an_evaluation_of_no_episodes_prints_no_nan_rates() {
+        let line = super::metrics(&[], 0.5).to_string();
+        assert!(line.starts_with("eval over 0 episodes"), "{line}");
+        assert!(!line.contains("NaN"), "{line}");
     }
 }
