@@ -37,7 +37,8 @@ done
 # Figures (kept small: trajectories of the learned policies, states for one scenario each, the
 # baseline on Fig 11's scenarios for comparison).
 F=docs/figures
-rm -rf "$F" && mkdir -p "$F"
+# Only the folders this script writes (docs/figures/main_cpu* come from main_job_results.sh).
+rm -rf "$F"/approach1 "$F"/approach2 "$F"/baseline "$F"/stress && mkdir -p "$F"
 for g in fig9 fig10 fig11 fig17 fig19 five_vehicles; do
   "$T" eval --approach 1 --scenario $g --plots "$F/approach1" > /dev/null
 done
