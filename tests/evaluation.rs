@@ -551,17 +551,11 @@ fn shipped_recipes_are_the_configs_the_shipped_policies_were_trained_with() {
             shoal::learn::policy::read_meta(&root.join(format!("policies/approach{a}")))
                 .unwrap()
                 .config;
-        // What the command line sets, and approach 1's second stage (trained with current).
+        // What the command line sets (approach 1, shipped 2026-12-17, is one stage of the main
+        // job's CPU recipe, current included).
         trained.seed = recipe.seed;
         trained.train.steps = recipe.train.steps;
         trained.train.minutes = recipe.train.minutes;
-        if a == 1 {
-            assert!(
-                trained.current.enabled,
-                "approach 1's second stage has current"
-            );
-            trained.current.enabled = false;
-        }
         assert_eq!(recipe, trained, "configs/shipped_approach{a}.toml");
     }
 }
