@@ -7,27 +7,36 @@
 # obstacle-free scenarios (IQM and bootstrap interval across seeds), prints the validation
 # statistics and draws validation success against wall time (docs/figures/NAME/).
 #   bash scripts/main_job_results.sh [STORE [NAME]]
+#   bash scripts/main_job_results.sh --runs NAME RUN...   (run directories of `trainer train`, no sweep)
 # NAME (default main_cpu) names the folders docs/results/NAME and docs/figures/NAME, so another
 # recipe's sweep gets the same evidence (docs/results/main_cpu: the main job's recipe since
 # 2026-12-16; docs/results/main_cpu_standard: the standard-distribution recipe before it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-STORE=${1:-runs/sweeps/main_cpu_seeds}
+runs=()
+if [ "${1:-}" = --runs ]; then
+  NAME=$2; shift 2; runs=("$@"); STORE=
+else
+  STORE=${1:-runs/sweeps/main_cpu_seeds}
+  NAME=${2:-main_cpu}
+fi
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/shoal-target}
 T=${SHOAL_TRAINER:-$CARGO_TARGET_DIR/release/trainer}
-NAME=${2:-main_cpu}
 OUT=docs/results/$NAME
 FIG=docs/figures/$NAME
 mkdir -p "$OUT" "$FIG"
-trial=$(ls -d "$STORE"/trials/*/ | head -1)
-cp "$trial/trial.json" "$STORE/launches.jsonl" "$OUT/"
-runs=()
-for sd in "$trial"/seed_*; do
-  run=$(ls -d "$sd"/approach* | tail -1)
-  runs+=("$run")
-  dst="$OUT/$(basename "$sd")"
+if [ -n "$STORE" ]; then
+  trial=$(ls -d "$STORE"/trials/*/ | head -1)
+  cp "$trial/trial.json" "$STORE/launches.jsonl" "$OUT/"
+  for sd in "$trial"/seed_*; do runs+=("$(ls -d "$sd"/approach* | tail -1)"); done
+fi
+for run in "${runs[@]}"; do
+  seed=$(grep -m1 '^seed' "$run/config.toml" | tr -dc 0-9)
+  dst="$OUT/seed_$seed"
   mkdir -p "$dst"
-  cp "$run"/{config.toml,metrics.csv,validation.csv,eval.json,summary.json} "$dst/"
+  for f in config.toml metrics.csv validation.csv eval.json summary.json; do
+    [ -f "$run/$f" ] && cp "$run/$f" "$dst/"
+  done
   cat "$run/checkpoints/best" > "$dst/best_checkpoint.txt"
 done
 pol=(); for r in "${runs[@]}"; do pol+=(--policy "$r"); done
