@@ -35,7 +35,7 @@ for run in "${runs[@]}"; do
   dst="$OUT/seed_$seed"
   mkdir -p "$dst"
   for f in config.toml metrics.csv validation.csv eval.json summary.json; do
-    [ -f "$run/$f" ] && cp "$run/$f" "$dst/"
+    if [ -f "$run/$f" ]; then cp "$run/$f" "$dst/"; fi   # eval.json: none with eval_episodes = 0
   done
   cat "$run/checkpoints/best" > "$dst/best_checkpoint.txt"
 done
