@@ -243,6 +243,41 @@ pub enum ObservationKind {
     Extended,
 }
 
+/// One group of the extended observation's additions (MODEL.md, "Observations"); `extended_parts`
+/// picks which of them `observation = "extended"` adds, to measure what each is worth.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObsPart {
+    /// Each sensing vehicle's sonar slots' bearings (sin, cos) beside their scaled distances.
+    ObstacleBearings,
+    /// Each follower's own sway speed and yaw rate.
+    OwnRates,
+    /// Each follower's heading difference `wrap(ψ_parent − ψ)`.
+    HeadingDifference,
+    /// Approach 2's leader: the formation's circumcircle in the leader's frame.
+    Circumcircle,
+}
+
+impl ObsPart {
+    /// Every part, in the order the observation holds them.
+    pub const ALL: [ObsPart; 4] = [
+        ObsPart::ObstacleBearings,
+        ObsPart::OwnRates,
+        ObsPart::HeadingDifference,
+        ObsPart::Circumcircle,
+    ];
+
+    /// Its bit in [`Config::obs_parts`] (the WGSL kernel's `params.extended`).
+    pub fn bit(self) -> u32 {
+        match self {
+            ObsPart::ObstacleBearings => 1,
+            ObsPart::OwnRates => 2,
+            ObsPart::HeadingDifference => 4,
+            ObsPart::Circumcircle => 8,
+        }
+    }
+}
+
 /// Which of a learner's actors acts when the policy is evaluated, validated and exported.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -284,6 +319,10 @@ pub struct Config {
     pub approach: Approach,
     /// Observation variant, `paper` or `extended` (default: "paper")
     pub observation: ObservationKind,
+    /// With `observation = "extended"`: which of its additions it holds, any of
+    /// `obstacle_bearings`, `own_rates`, `heading_difference`, `circumcircle` (default: all)
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub extended_parts: Option<Vec<ObsPart>>,
     /// Number of formations stepped together (default: 4096)
     pub envs: u32,
     /// Vehicle model.
@@ -312,6 +351,7 @@ impl Default for Config {
             seed: 0,
             approach: Approach::AllSense,
             observation: ObservationKind::Paper,
+            extended_parts: None,
             envs: 4096,
             vehicle: VehicleConfig::default(),
             env: EnvConfig::default(),
@@ -738,11 +778,17 @@ impl Config {
         // Every key, the optional ones (absent by default) included.
         let mut example = Config::default();
         example.obstacles.count_min = Some(0);
+        example.extended_parts = Some(vec![ObsPart::OwnRates]);
         let schema = match toml::Value::try_from(example).expect("default config serialises") {
             toml::Value::Table(t) => t,
             _ => unreachable!("a struct serialises to a table"),
         };
-        check_shape(&value, &schema, origin, &["formation.followers"])?;
+        check_shape(
+            &value,
+            &schema,
+            origin,
+            &["formation.followers", "extended_parts"],
+        )?;
         let cfg: Config = toml::from_str(text).map_err(|e| toml_error(origin, text, &e))?;
         cfg.validate()
             .map_err(|(key, msg)| InputError::new(format!("{origin}: key `{key}`: {msg}")))?;
@@ -778,6 +824,12 @@ impl Config {
         let r = &self.reward;
         let nveh = f.followers.len() + 1;
         range("envs", self.envs as f64, 1.0, MAX_ENVS as f64)?;
+        if self.extended_parts.is_some() && self.observation != ObservationKind::Extended {
+            return Err((
+                "extended_parts".into(),
+                "applies only with observation = \"extended\" (the paper observation has no parts to pick)".into(),
+            ));
+        }
         range("vehicle.dt", v.dt as f64, 1e-3, 1.0)?;
         range("vehicle.x_g", v.x_g as f64, -0.5, 0.5)?;
         range("vehicle.y_g", v.y_g as f64, -0.5, 0.5)?;
@@ -1047,6 +1099,25 @@ impl Config {
             ));
         }
         Ok(())
+    }
+
+    /// The extended observation's parts as [`ObsPart::bit`]s: 0 for the paper observation, every
+    /// bit for `extended` unless `extended_parts` names fewer.
+    pub fn obs_parts(&self) -> u32 {
+        match self.observation {
+            ObservationKind::Paper => 0,
+            ObservationKind::Extended => self
+                .extended_parts
+                .as_deref()
+                .unwrap_or(&ObsPart::ALL)
+                .iter()
+                .fold(0, |m, p| m | p.bit()),
+        }
+    }
+
+    /// Whether the observation holds `part`.
+    pub fn has_part(&self, part: ObsPart) -> bool {
+        self.obs_parts() & part.bit() != 0
     }
 
     /// Number of vehicles (leader + followers).

@@ -77,6 +77,32 @@ fn out_of_range_config_value_names_the_range() {
 }
 
 #[test]
+fn extended_parts_must_be_known_names_and_need_the_extended_observation() {
+    let dir = TempDir::new("cli-parts");
+    let cfg = write(
+        dir.path(),
+        "parts.toml",
+        "extended_parts = [\"heading_difference\"]\n",
+    );
+    let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
+    assert_input_error(&o, &["parts.toml", "extended_parts", "extended"]);
+    let cfg = write(
+        dir.path(),
+        "typo.toml",
+        "observation = \"extended\"\nextended_parts = [\"heading\"]\n",
+    );
+    let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
+    assert_input_error(&o, &["typo.toml", "extended_parts", "heading_difference"]);
+    let cfg = write(
+        dir.path(),
+        "good.toml",
+        "observation = \"extended\"\nextended_parts = [\"own_rates\", \"heading_difference\"]\n",
+    );
+    let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
 fn malformed_toml_and_missing_files_are_input_errors() {
     let dir = TempDir::new("cli-4");
     let cfg = write(dir.path(), "broken.toml", "[env\nmax_steps = 3\n");

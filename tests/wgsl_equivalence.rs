@@ -6,9 +6,9 @@
 //! with the same rows terminating, truncating and resetting at the same steps. (Comparing free
 //! runs would measure chaos, not correctness: the plant's yaw mode e-folds in 1.2 s, so one ULP
 //! becomes metres within a minute.) 256 formations × 200 decisions, with current, delay and
-//! navigation error on, for both approaches and both observation variants.
+//! navigation error on, for both approaches and both observation variants (and some of the extended parts alone).
 
-use shoal::config::{Config, ObservationKind};
+use shoal::config::{Config, ObsPart, ObservationKind};
 use shoal::gpu::device::test_adapter;
 use shoal::gpu::wgsl_env::{WgslEnv, probe_draws};
 use shoal::sim::env::{BatchedEnv, RowState, StepOutput, random_actions};
@@ -246,11 +246,16 @@ fn config(approach: u8, observation: ObservationKind) -> Config {
 }
 
 fn equivalent(approach: u8, observation: ObservationKind) {
-    let name = format!("wgsl_equals_cpu_approach_{approach}_{observation:?}");
+    equivalent_with_parts(approach, observation, None);
+}
+
+fn equivalent_with_parts(approach: u8, observation: ObservationKind, parts: Option<Vec<ObsPart>>) {
+    let name = format!("wgsl_equals_cpu_approach_{approach}_{observation:?}_{parts:?}");
     let Some(dev) = test_adapter(&name) else {
         return;
     };
-    let cfg = config(approach, observation);
+    let mut cfg = config(approach, observation);
+    cfg.extended_parts = parts;
     let n = 256;
     let mut cpu = BatchedEnv::new(&cfg, n, 0).unwrap();
     let mut gpu = WgslEnv::new(&cfg, n, &dev.device, dev.max_binding).unwrap();
@@ -277,7 +282,7 @@ fn equivalent(approach: u8, observation: ObservationKind) {
     let p = cpu.params();
     let row = p.obs_row;
     // The leader's last three extended elements in approach 2: the circumcircle.
-    let circumcircle = if approach == 2 && observation == ObservationKind::Extended {
+    let circumcircle = if approach == 2 && cfg.has_part(ObsPart::Circumcircle) {
         p.obs_offset[0] + p.obs_dim[0] - 3..p.obs_offset[0] + p.obs_dim[0]
     } else {
         0..0
@@ -340,6 +345,22 @@ fn wgsl_equals_cpu_approach_2_paper_observation() {
 #[test]
 fn wgsl_equals_cpu_approach_2_extended_observation() {
     equivalent(2, ObservationKind::Extended);
+}
+
+/// `extended_parts` picks parts in the kernel as in the reference: approach 1 with the follower's
+/// heading difference alone, approach 2 with own rates and the circumcircle (no bearings).
+#[test]
+fn wgsl_equals_cpu_with_some_extended_parts() {
+    equivalent_with_parts(
+        1,
+        ObservationKind::Extended,
+        Some(vec![ObsPart::HeadingDifference]),
+    );
+    equivalent_with_parts(
+        2,
+        ObservationKind::Extended,
+        Some(vec![ObsPart::OwnRates, ObsPart::Circumcircle]),
+    );
 }
 
 #[test]

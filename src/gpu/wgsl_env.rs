@@ -15,7 +15,7 @@ use burn::backend::wgpu::CubeTensor;
 use burn::tensor::{Device, Tensor, TensorData};
 use bytemuck::{Pod, Zeroable};
 
-use crate::config::{Config, MAX_VEHICLES, ObservationKind};
+use crate::config::{Config, MAX_VEHICLES};
 use crate::error::InputError;
 use crate::gpu::kernels::{Kernel, WORKGROUP};
 use crate::gpu::launch::{bytes, empty, host, launch, primitive, tensor};
@@ -140,6 +140,7 @@ pub struct GpuParams {
     pub slots: u32,
     pub nobs: u32,
     pub approach: u32,
+    /// Bits of the extended observation's parts (`Config::obs_parts`; 0: the paper observation).
     pub extended: u32,
     pub collision_ends: u32,
     pub randomize_start: u32,
@@ -221,7 +222,7 @@ impl GpuParams {
         g.slots = cfg.env.obstacle_slots;
         g.nobs = cfg.obstacles.count;
         g.approach = cfg.approach.number() as u32;
-        g.extended = (cfg.observation == ObservationKind::Extended) as u32;
+        g.extended = cfg.obs_parts();
         g.collision_ends = cfg.env.collision_ends_episode as u32;
         g.randomize_start = cfg.env.randomize_start as u32;
         g.on_path = cfg.obstacles.on_path;

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use burn::tensor::Device;
 use serde_json::{Value, json};
 
-use crate::config::{Approach, Config, ObservationKind, ROLES, Side, role_of};
+use crate::config::{Approach, Config, ObsPart, ROLES, Side, role_of};
 use crate::error::InputError;
 use crate::gpu::launch::{host, to_device};
 use crate::learn::policy::Policy;
@@ -224,7 +224,6 @@ fn el(
 /// `observe`; `tests` hold the two to the same length for every approach and observation).
 pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
     let k = cfg.env.obstacle_slots as usize;
-    let ext = cfg.observation == ObservationKind::Extended;
     let r_det = cfg.env.detection_range;
     let vd = cfg.env.desired_speed;
     let own = "own navigation solution (measured pose with navigation error; true velocities)";
@@ -273,29 +272,29 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
             own,
         ));
         slots_distance(&mut o);
-        if ext {
+        if cfg.has_part(ObsPart::ObstacleBearings) {
             slots_bearing(&mut o);
-            if cfg.approach == Approach::LeaderSenses {
-                let msg = "circumcircle of the leader (own solution) and the two followers (their delayed messages to the leader)";
-                o.push(el(
-                    "circumcircle_x",
-                    "1",
-                    format!("centre's forward offset in the leader's frame / r_det ({r_det} m)"),
-                    msg,
-                ));
-                o.push(el(
-                    "circumcircle_y",
-                    "1",
-                    format!("centre's offset to port in the leader's frame / r_det ({r_det} m)"),
-                    msg,
-                ));
-                o.push(el(
-                    "circumcircle_radius",
-                    "1",
-                    format!("radius / r_det ({r_det} m)"),
-                    msg,
-                ));
-            }
+        }
+        if cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::Circumcircle) {
+            let msg = "circumcircle of the leader (own solution) and the two followers (their delayed messages to the leader)";
+            o.push(el(
+                "circumcircle_x",
+                "1",
+                format!("centre's forward offset in the leader's frame / r_det ({r_det} m)"),
+                msg,
+            ));
+            o.push(el(
+                "circumcircle_y",
+                "1",
+                format!("centre's offset to port in the leader's frame / r_det ({r_det} m)"),
+                msg,
+            ));
+            o.push(el(
+                "circumcircle_radius",
+                "1",
+                format!("radius / r_det ({r_det} m)"),
+                msg,
+            ));
         }
         return o;
     }
@@ -354,18 +353,20 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
     if senses {
         slots_distance(&mut o);
     }
-    if ext {
+    if cfg.has_part(ObsPart::OwnRates) {
         o.push(el("v", "m/s", "own sway speed, unscaled", own));
         o.push(el("r", "rad/s", "own yaw rate, unscaled", own));
+    }
+    if cfg.has_part(ObsPart::HeadingDifference) {
         o.push(el(
             "heading_difference",
             "rad",
             "ψ_parent − ψ wrapped to [-π, π)",
             format!("{msg} and {own}"),
         ));
-        if senses {
-            slots_bearing(&mut o);
-        }
+    }
+    if senses && cfg.has_part(ObsPart::ObstacleBearings) {
+        slots_bearing(&mut o);
     }
     o
 }
@@ -499,20 +500,27 @@ pub fn record(
 mod tests {
     //! The contract must list exactly as many elements as the environment observes.
     use super::*;
+    use crate::config::ObservationKind;
 
     #[test]
-    fn the_contract_lists_every_observation_element_for_both_approaches_and_observations() {
+    fn the_contract_lists_every_observation_element_for_both_approaches_and_every_observation_part() {
         for approach in [Approach::AllSense, Approach::LeaderSenses] {
-            for kind in [ObservationKind::Paper, ObservationKind::Extended] {
+            let parts = ObsPart::ALL.map(|p| Some(vec![p]));
+            let kinds = [(ObservationKind::Paper, None), (ObservationKind::Extended, None)]
+                .into_iter()
+                .chain(parts.into_iter().map(|p| (ObservationKind::Extended, p)))
+                .chain([(ObservationKind::Extended, Some(vec![]))]);
+            for (kind, parts) in kinds {
                 let mut cfg = Config::default();
                 cfg.approach = approach;
                 cfg.observation = kind;
+                cfg.extended_parts = parts.clone();
                 for v in 0..cfg.num_vehicles() {
                     let els = observation(&cfg, v);
                     assert_eq!(
                         els.len(),
                         crate::sim::env::obs_dim(&cfg, v),
-                        "{approach:?} {kind:?} vehicle {v}"
+                        "{approach:?} {kind:?} {parts:?} vehicle {v}"
                     );
                     let mut names: Vec<&str> = els.iter().map(|e| e.name.as_str()).collect();
                     names.sort_unstable();

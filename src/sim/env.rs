@@ -16,7 +16,7 @@ use std::f32::consts::PI;
 
 use rayon::prelude::*;
 
-use crate::config::{Approach, Config, ObservationKind};
+use crate::config::{Approach, Config, ObsPart};
 use crate::error::InputError;
 use crate::sim::geometry::{
     MAX_SLOTS, SonarSlot, circumcircle, formation_geometry, relative_bearing, sense, wrap_pi,
@@ -196,27 +196,19 @@ fn env_bytes(cfg: &Config, n: usize) -> f64 {
 /// Observation length of vehicle `v` (0 = leader) under `cfg`.
 pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     let k = cfg.env.obstacle_slots as usize;
-    let ext = cfg.observation == ObservationKind::Extended;
+    let bearings = if cfg.has_part(ObsPart::ObstacleBearings) {
+        2 * k
+    } else {
+        0
+    };
     if v == 0 {
-        4 + k
-            + if ext {
-                2 * k
-                    + if cfg.approach == Approach::LeaderSenses {
-                        3
-                    } else {
-                        0
-                    }
-            } else {
-                0
-            }
+        let circle = cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::Circumcircle);
+        4 + k + bearings + if circle { 3 } else { 0 }
     } else {
         let senses = cfg.approach == Approach::AllSense;
-        6 + if senses { k } else { 0 }
-            + if ext {
-                3 + if senses { 2 * k } else { 0 }
-            } else {
-                0
-            }
+        6 + if senses { k + bearings } else { 0 }
+            + if cfg.has_part(ObsPart::OwnRates) { 2 } else { 0 }
+            + usize::from(cfg.has_part(ObsPart::HeadingDifference))
     }
 }
 
@@ -976,7 +968,8 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
     let cfg = &p.cfg;
     let nveh = p.nveh;
     let k = p.slots();
-    let ext = cfg.observation == ObservationKind::Extended;
+    let parts = cfg.obs_parts();
+    let has = |part: ObsPart| parts & part.bit() != 0;
     let vd = cfg.env.desired_speed;
     let r_det = cfg.env.detection_range;
     let ago =
@@ -1017,21 +1010,21 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
             for sl in &slots[..k] {
                 push(sl.scaled);
             }
-            if ext {
+            if has(ObsPart::ObstacleBearings) {
                 for sl in &slots[..k] {
                     push(if sl.filled { sl.bearing.sin() } else { 0.0 });
                     push(if sl.filled { sl.bearing.cos() } else { 0.0 });
                 }
-                if cfg.approach == Approach::LeaderSenses {
-                    let f1 = ago(1, delay_substeps(p, key, (nveh + 1) as u32));
-                    let f2 = ago(2, delay_substeps(p, key, (nveh + 2) as u32));
-                    let c = circumcircle((me[0], me[1]), (f1[0], f1[1]), (f2[0], f2[1]));
-                    let (dx, dy) = (c.x - me[0], c.y - me[1]);
-                    let (sp, cp) = me[2].sin_cos();
-                    push((cp * dx + sp * dy) / r_det);
-                    push((-sp * dx + cp * dy) / r_det);
-                    push(c.r / r_det);
-                }
+            }
+            if cfg.approach == Approach::LeaderSenses && has(ObsPart::Circumcircle) {
+                let f1 = ago(1, delay_substeps(p, key, (nveh + 1) as u32));
+                let f2 = ago(2, delay_substeps(p, key, (nveh + 2) as u32));
+                let c = circumcircle((me[0], me[1]), (f1[0], f1[1]), (f2[0], f2[1]));
+                let (dx, dy) = (c.x - me[0], c.y - me[1]);
+                let (sp, cp) = me[2].sin_cos();
+                push((cp * dx + sp * dy) / r_det);
+                push((-sp * dx + cp * dy) / r_det);
+                push(c.r / r_det);
             }
         } else {
             let lead = parent_message(p, key, row, v);
@@ -1047,15 +1040,17 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
                     push(sl.scaled);
                 }
             }
-            if ext {
+            if has(ObsPart::OwnRates) {
                 push(me[4]);
                 push(me[5]);
+            }
+            if has(ObsPart::HeadingDifference) {
                 push(wrap_pi(lead[2] - me[2]));
-                if senses {
-                    for sl in &slots[..k] {
-                        push(if sl.filled { sl.bearing.sin() } else { 0.0 });
-                        push(if sl.filled { sl.bearing.cos() } else { 0.0 });
-                    }
+            }
+            if senses && has(ObsPart::ObstacleBearings) {
+                for sl in &slots[..k] {
+                    push(if sl.filled { sl.bearing.sin() } else { 0.0 });
+                    push(if sl.filled { sl.bearing.cos() } else { 0.0 });
                 }
             }
         }

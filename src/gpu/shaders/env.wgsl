@@ -497,7 +497,10 @@ fn observe(key: Key, to_final: bool) {
     obs_final = to_final;
     let nveh = params.nveh;
     let k = params.slots;
-    let ext = params.extended != 0u;
+    // Bits of the extended observation's parts (ObsPart::bit): 1 obstacle bearings, 2 own rates,
+    // 4 heading difference, 8 circumcircle; 0 = the paper observation.
+    let parts = params.extended;
+    let bearings = (parts & 1u) != 0u;
     let vd = params.v_desired;
     let r_det = params.r_det;
     for (var v = 0u; v < nveh; v++) {
@@ -516,20 +519,20 @@ fn observe(key: Key, to_final: bool) {
             for (var i = 0u; i < k; i++) {
                 push(slot_scaled[i]);
             }
-            if (ext) {
+            if (bearings) {
                 push_bearings(k);
-                if (params.approach == 2u) {
-                    let f1 = ring_ago(1u, delay_substeps(key, nveh + 1u));
-                    let f2 = ring_ago(2u, delay_substeps(key, nveh + 2u));
-                    let c = circumcircle(vec2<f32>(me.s[0], me.s[1]), vec2<f32>(f1.s[0], f1.s[1]), vec2<f32>(f2.s[0], f2.s[1]));
-                    let dx = c.x - me.s[0];
-                    let dy = c.y - me.s[1];
-                    let sp = sin(me.s[2]);
-                    let cp = cos(me.s[2]);
-                    push((cp * dx + sp * dy) / r_det);
-                    push((-sp * dx + cp * dy) / r_det);
-                    push(c.z / r_det);
-                }
+            }
+            if (params.approach == 2u && (parts & 8u) != 0u) {
+                let f1 = ring_ago(1u, delay_substeps(key, nveh + 1u));
+                let f2 = ring_ago(2u, delay_substeps(key, nveh + 2u));
+                let c = circumcircle(vec2<f32>(me.s[0], me.s[1]), vec2<f32>(f1.s[0], f1.s[1]), vec2<f32>(f2.s[0], f2.s[1]));
+                let dx = c.x - me.s[0];
+                let dy = c.y - me.s[1];
+                let sp = sin(me.s[2]);
+                let cp = cos(me.s[2]);
+                push((cp * dx + sp * dy) / r_det);
+                push((-sp * dx + cp * dy) / r_det);
+                push(c.z / r_det);
             }
         } else {
             let lead = ring_ago(params.parent[v], delay_substeps(key, v));
@@ -545,13 +548,15 @@ fn observe(key: Key, to_final: bool) {
                     push(slot_scaled[i]);
                 }
             }
-            if (ext) {
+            if ((parts & 2u) != 0u) {
                 push(me.s[4]);
                 push(me.s[5]);
+            }
+            if ((parts & 4u) != 0u) {
                 push(wrap_pi(lead.s[2] - me.s[2]));
-                if (senses) {
-                    push_bearings(k);
-                }
+            }
+            if (senses && bearings) {
+                push_bearings(k);
             }
         }
     }
