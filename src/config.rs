@@ -771,6 +771,16 @@ impl Default for NavErrorConfig {
 impl Config {
     /// Parses TOML text; `origin` names the source in error messages.
     pub fn from_toml(text: &str, origin: &str) -> Result<Config, InputError> {
+        let cfg = Config::from_toml_unchecked(text, origin)?;
+        cfg.validate()
+            .map_err(|(key, msg)| InputError::new(format!("{origin}: key `{key}`: {msg}")))?;
+        Ok(cfg)
+    }
+
+    /// Parses TOML text with every key's shape and type checked, but not the ranges and the
+    /// relations between keys ([`Config::validate`]): the step of [`Config::with_sets`] that
+    /// applies one override of several.
+    fn from_toml_unchecked(text: &str, origin: &str) -> Result<Config, InputError> {
         let text = strip_bom(text);
         let value: toml::Table = text
             .parse()
@@ -789,10 +799,7 @@ impl Config {
             origin,
             &["formation.followers", "extended_parts"],
         )?;
-        let cfg: Config = toml::from_str(text).map_err(|e| toml_error(origin, text, &e))?;
-        cfg.validate()
-            .map_err(|(key, msg)| InputError::new(format!("{origin}: key `{key}`: {msg}")))?;
-        Ok(cfg)
+        toml::from_str(text).map_err(|e| toml_error(origin, text, &e))
     }
 
     /// Reads and parses a config file.
@@ -1185,7 +1192,9 @@ impl Config {
     }
 
     /// This configuration with `--set key.path=value` overrides applied in order, each checked
-    /// like a key of a config file (known key, type, range). The value is TOML (`0.2`, `true`,
+    /// like a key of a config file (known key, type), and the result validated once they are all
+    /// applied (ranges, and relations between keys, so that `--set train.ou_sigma=0.2 --set
+    /// train.ou_sigma_max=0.2` works in either order). The value is TOML (`0.2`, `true`,
     /// `[64, 64]`, `"paper"`); a bare word is taken as a string (`--set observation=extended`).
     pub fn with_sets(&self, sets: &[String]) -> Result<Config, InputError> {
         let mut cfg = self.clone();
@@ -1224,7 +1233,7 @@ impl Config {
             }
             at.insert(parts[parts.len() - 1].to_string(), value);
             let text = toml::to_string(&table).expect("a table serialises");
-            cfg = Config::from_toml(&text, &origin).map_err(|e| {
+            cfg = Config::from_toml_unchecked(&text, &origin).map_err(|e| {
                 // Errors found by the TOML reader point at a line of the synthetic text: name the
                 // flag instead.
                 let msg = e.to_string();
@@ -1236,6 +1245,25 @@ impl Config {
                     }
                     None => e,
                 }
+            })?;
+        }
+        if !sets.is_empty() {
+            cfg.validate().map_err(|(key, msg)| {
+                // Name the flag that set the key, else every flag (the key kept its file value
+                // and another flag's value conflicts with it).
+                let own = sets
+                    .iter()
+                    .rev()
+                    .find(|s| s.split_once('=').is_some_and(|(k, _)| k.trim() == key));
+                let flags = match own {
+                    Some(s) => format!("--set {s}"),
+                    None => sets
+                        .iter()
+                        .map(|s| format!("--set {s}"))
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                };
+                InputError::new(format!("{flags}: key `{key}`: {msg}"))
             })?;
         }
         Ok(cfg)

@@ -103,6 +103,28 @@ fn extended_parts_must_be_known_names_and_need_the_extended_observation() {
 }
 
 #[test]
+fn set_overrides_are_validated_together_whatever_their_order() {
+    // ou_sigma_max must be >= ou_sigma: raising both works in either order.
+    for order in [
+        ["train.ou_sigma=0.2", "train.ou_sigma_max=0.2"],
+        ["train.ou_sigma_max=0.2", "train.ou_sigma=0.2"],
+    ] {
+        let o = trainer(&[
+            "rollout", "--steps", "1", "--set", order[0], "--set", order[1],
+        ]);
+        assert!(o.status.success(), "{order:?}: {}", stderr(&o));
+    }
+    // A conflict that remains is one line naming the flags and the key.
+    let o = trainer(&["rollout", "--steps", "1", "--set", "train.ou_sigma=0.2"]);
+    assert_input_error(
+        &o,
+        &["--set train.ou_sigma=0.2", "train.ou_sigma_max", "[0.2"],
+    );
+    let o = trainer(&["rollout", "--steps", "1", "--set", "env.max_steps=0"]);
+    assert_input_error(&o, &["--set env.max_steps=0", "env.max_steps"]);
+}
+
+#[test]
 fn malformed_toml_and_missing_files_are_input_errors() {
     let dir = TempDir::new("cli-4");
     let cfg = write(dir.path(), "broken.toml", "[env\nmax_steps = 3\n");

@@ -503,13 +503,17 @@ mod tests {
     use crate::config::ObservationKind;
 
     #[test]
-    fn the_contract_lists_every_observation_element_for_both_approaches_and_every_observation_part() {
+    fn the_contract_lists_every_observation_element_for_both_approaches_and_every_observation_part()
+    {
         for approach in [Approach::AllSense, Approach::LeaderSenses] {
             let parts = ObsPart::ALL.map(|p| Some(vec![p]));
-            let kinds = [(ObservationKind::Paper, None), (ObservationKind::Extended, None)]
-                .into_iter()
-                .chain(parts.into_iter().map(|p| (ObservationKind::Extended, p)))
-                .chain([(ObservationKind::Extended, Some(vec![]))]);
+            let kinds = [
+                (ObservationKind::Paper, None),
+                (ObservationKind::Extended, None),
+            ]
+            .into_iter()
+            .chain(parts.into_iter().map(|p| (ObservationKind::Extended, p)))
+            .chain([(ObservationKind::Extended, Some(vec![]))]);
             for (kind, parts) in kinds {
                 let mut cfg = Config::default();
                 cfg.approach = approach;

@@ -207,7 +207,11 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     } else {
         let senses = cfg.approach == Approach::AllSense;
         6 + if senses { k + bearings } else { 0 }
-            + if cfg.has_part(ObsPart::OwnRates) { 2 } else { 0 }
+            + if cfg.has_part(ObsPart::OwnRates) {
+                2
+            } else {
+                0
+            }
             + usize::from(cfg.has_part(ObsPart::HeadingDifference))
     }
 }
