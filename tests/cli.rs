@@ -79,20 +79,22 @@ fn out_of_range_config_value_names_the_range() {
 #[test]
 fn extended_parts_must_be_known_names_and_need_the_extended_observation() {
     let dir = TempDir::new("cli-parts");
-    let cfg = write(
-        dir.path(),
-        "parts.toml",
-        "extended_parts = [\"heading_difference\"]\n",
-    );
-    let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
-    assert_input_error(&o, &["parts.toml", "extended_parts", "extended"]);
-    let cfg = write(
-        dir.path(),
-        "typo.toml",
-        "observation = \"extended\"\nextended_parts = [\"heading\"]\n",
-    );
-    let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
-    assert_input_error(&o, &["typo.toml", "extended_parts", "heading_difference"]);
+    for (file, text, must) in [
+        (
+            "parts.toml",
+            "extended_parts = [\"heading_difference\"]\n",
+            &["parts.toml", "extended_parts", "extended"][..],
+        ),
+        (
+            "typo.toml",
+            "observation = \"extended\"\nextended_parts = [\"heading\"]\n",
+            &["typo.toml", "extended_parts", "heading_difference"][..],
+        ),
+    ] {
+        let cfg = write(dir.path(), file, text);
+        let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);
+        assert_input_error(&o, must);
+    }
     let cfg = write(
         dir.path(),
         "good.toml",

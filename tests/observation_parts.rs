@@ -19,7 +19,8 @@ fn config(approach: Approach, parts: Option<Vec<ObsPart>>) -> Config {
     cfg
 }
 
-/// Observations of vehicle `v` over `steps` decisions, by element name.
+/// Observations over `steps` decisions: per decision, per vehicle, each row's elements keyed
+/// `"row/name"`.
 fn named_obs(cfg: &Config, steps: u32) -> Vec<Vec<HashMap<String, f32>>> {
     let n = 16;
     let mut env = BatchedEnv::new(cfg, n, 1).unwrap();
@@ -72,7 +73,6 @@ fn each_part_set_observes_exactly_the_full_observations_elements_of_those_parts(
         for set in sets {
             let cfg = config(approach, Some(set.clone()));
             let part = named_obs(&cfg, 60);
-            let mut added = 0;
             for (k, (f, s)) in full.iter().zip(&part).enumerate() {
                 for v in 0..cfg.num_vehicles() {
                     for (name, x) in &s[v] {
@@ -81,11 +81,11 @@ fn each_part_set_observes_exactly_the_full_observations_elements_of_those_parts(
                         });
                         assert_eq!(x, y, "{approach:?} {set:?} step {k} vehicle {v} {name}");
                     }
-                    if k == 0 {
-                        added += shoal::sim::env::obs_dim(&cfg, v) - paper_dims[v];
-                    }
                 }
             }
+            let added: usize = (0..cfg.num_vehicles())
+                .map(|v| shoal::sim::env::obs_dim(&cfg, v) - paper_dims[v])
+                .sum();
             // The empty set is the paper observation's length; every part adds elements where
             // the approach has them (the circumcircle only in approach 2).
             if set.is_empty() {
