@@ -473,6 +473,10 @@ pub struct Td3Config {
     /// Layer normalisation (no learned gain or bias) after each hidden linear layer of the
     /// critics, before the ReLU; the actor is unchanged (default: false)
     pub critic_layer_norm: bool,
+    /// Standardise each observation element by its mean and standard deviation over the warm-up
+    /// transitions, measured when learning begins and then fixed; folded into the deployed actor
+    /// (`learn::obs_norm`; MODEL.md) (default: false)
+    pub obs_norm: bool,
 }
 
 impl Default for Td3Config {
@@ -490,6 +494,7 @@ impl Default for Td3Config {
             bc_weight: 0.0,
             n_step: 1,
             critic_layer_norm: false,
+            obs_norm: false,
         }
     }
 }

@@ -6,6 +6,7 @@
 
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use shoal::config::Td3Config;
+use shoal::learn::obs_norm::ObsNorm;
 use shoal::learn::replay::Replay;
 use shoal::learn::td3::{Batch, LearnerEngine, Td3};
 
@@ -178,7 +179,8 @@ fn behaviour_cloning_term_pulls_the_actor_to_demonstrated_actions() {
 /// The CPU path's hand-written update (`shoal::learn::td3::cpu`) against burn's autodiff learner, the
 /// oracle: from the same weights and on the same batches, eight updates (four actor and target
 /// updates) give the same losses and the same networks, with and without the behaviour-cloning
-/// term, and with the critics' layer normalisation (`train.td3.critic_layer_norm`). A wrong gradient, Adam step or schedule moves the parameters by ~1e-3 or more after one
+/// term, with the critics' layer normalisation (`train.td3.critic_layer_norm`) and with the observation
+/// standardisation (`train.td3.obs_norm`). A wrong gradient, Adam step or schedule moves the parameters by ~1e-3 or more after one
 /// update (the learning rates); float reassociation stays near 1e-6.
 #[test]
 fn hand_written_cpu_update_matches_burns_autodiff() {
@@ -189,7 +191,13 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             "{what}: burn {a} vs cpu {b}"
         );
     };
-    for (bc, norm) in [(0.0f32, false), (2.5, false), (0.0, true)] {
+    // (behaviour cloning, critics' layer norm, observation standardisation)
+    for (bc, norm, standardise) in [
+        (0.0f32, false, false),
+        (2.5, false, false),
+        (0.0, true, false),
+        (0.0, false, true),
+    ] {
         let cfg = Td3Config {
             hidden: [64, 48],
             critic_lr: 1e-3,
@@ -203,13 +211,23 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
         let mut cpu = Td3::new(9, 2, cfg.clone(), &device).seeded(5, 1);
         assert!(cpu.engine() == LearnerEngine::Cpu && oracle.engine() == LearnerEngine::Burn);
         cpu.start_from(&oracle);
-        // The same networks without the critics' layer normalisation: it must change the update.
+        // The same networks without the case's feature (the critics' layer normalisation, or the
+        // observation standardisation): it must change the update.
         let plain_cfg = Td3Config {
-            critic_layer_norm: !norm,
+            critic_layer_norm: if standardise { norm } else { !norm },
             ..cfg.clone()
         };
         let mut plain = Td3::new(9, 2, plain_cfg, &device).seeded(5, 1);
         plain.start_from(&oracle);
+        if standardise {
+            // Both engines see the same standardised batches (`train.td3.obs_norm`).
+            let n = ObsNorm {
+                mean: (0..9).map(|i| 0.1 * i as f32 - 0.3).collect(),
+                std: (0..9).map(|i| 0.3 + 0.2 * i as f32).collect(),
+            };
+            oracle.set_obs_norm(n.clone());
+            cpu.set_obs_norm(n);
+        }
         assert_eq!(cpu.actor_params(), oracle.actor_params());
         let start = cpu.actor_params();
         for u in 0..8u64 {
@@ -239,7 +257,7 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             let sp = plain.update(&b);
             assert!(
                 (sp.critic_loss - sc.critic_loss).abs() > 1e-4 * sc.critic_loss.abs(),
-                "update {u}: the critic loss is the same with and without layer norm"
+                "update {u}: the critic loss is the same with and without the feature (layer norm {norm}, standardised {standardise})"
             );
             close(so.critic_loss, sc.critic_loss, "critic loss");
             close(so.q_mean, sc.q_mean, "mean Q");
@@ -261,7 +279,7 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
         let dc = max_diff(oracle.critic_params(), cpu.critic_params());
         assert!(
             da < 1e-5 && dc < 1e-5,
-            "bc {bc}, layer norm {norm}: actor differs by {da}, critics by {dc}"
+            "bc {bc}, layer norm {norm}, standardised {standardise}: actor differs by {da}, critics by {dc}"
         );
         let obs = Tensor::<2>::random([32, 9], Distribution::Uniform(-1.0, 1.0), &device);
         let (ao, ac) = (oracle.act(obs.clone()), cpu.act(obs.clone()));

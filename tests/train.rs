@@ -37,6 +37,14 @@ fn short_training_with_three_step_returns_improves_the_returns_too() {
     assert_training_improves_returns(cfg, "train-learn-nstep");
 }
 
+/// The same with the observation standardised (`train.td3.obs_norm`, `learn::obs_norm`).
+#[test]
+fn short_training_with_standardised_observations_improves_the_returns_too() {
+    let mut cfg = small_task();
+    cfg.train.td3.obs_norm = true;
+    assert_training_improves_returns(cfg, "train-learn-obs-norm");
+}
+
 fn assert_training_improves_returns(cfg: shoal::config::Config, tag: &str) {
     let device = Device::flex();
     let p = shoal::sim::env::EnvParams::new(&cfg).unwrap();

@@ -143,6 +143,11 @@ fn bad_variety_n_step_and_eval_actor_keys_are_refused_with_their_names() {
             "[train]\neval_actor = \"polyak\"\n",
             "train.eval_actor",
         ),
+        (
+            "o.toml",
+            "[train.td3]\nobs_norm = \"yes\"\n",
+            "train.td3.obs_norm",
+        ),
     ] {
         let cfg = write(dir.path(), file, body);
         let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);

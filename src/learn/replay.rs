@@ -122,6 +122,18 @@ impl Replay {
             .expect("replay field present")
     }
 
+    /// The per-element statistics of the stored observations (`train.td3.obs_norm`).
+    pub fn obs_statistics(&self) -> crate::learn::obs_norm::ObsNorm {
+        let obs = self.field(Field::Obs).slice([0..self.len.max(1)]);
+        let dim = obs.dims()[1];
+        let rows = obs
+            .into_data()
+            .convert::<f32>()
+            .try_into_vec::<f32>()
+            .expect("f32 observations");
+        crate::learn::obs_norm::ObsNorm::from_rows(&rows, dim)
+    }
+
     /// A uniform mini-batch of `size` rows (with replacement), the indices drawn from the
     /// counter generator under `key` (a learner's [`crate::learn::td3::Td3::key`]).
     pub fn sample(&self, size: usize, key: Key) -> Batch {

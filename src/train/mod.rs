@@ -430,10 +430,25 @@ impl<'a> Session<'a> {
         }
     }
 
+    /// `train.td3.obs_norm`: each agent's observation statistics, measured over its replay the
+    /// first time it learns (the warm-up transitions) and fixed from then on; a resumed run reads
+    /// them from its checkpoint.
+    fn measure_obs_norm(&mut self) {
+        if !self.cfg.train.td3.obs_norm {
+            return;
+        }
+        for (agent, replay) in self.agents.iter_mut().zip(&self.replays) {
+            if agent.obs_norm().is_none() && !replay.is_empty() {
+                agent.set_obs_norm(replay.obs_statistics());
+            }
+        }
+    }
+
     /// `train.updates_per_step` updates of every agent. The three agents are independent: on the
     /// CPU path their updates overlap on the cores (one thread each); on a wgpu device they are
     /// queued in turn.
     fn update(&mut self, step: u64) -> Result<(), InputError> {
+        self.measure_obs_norm();
         let batch = self.cfg.train.td3.batch_size;
         let parallel = matches!(self.env, VecEnv::Cpu(_));
         for _ in 0..self.cfg.train.updates_per_step {

@@ -27,6 +27,7 @@ use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 
+use crate::learn::obs_norm::ObsNorm;
 use crate::sim::rng::{Key, Stream, normal};
 
 /// Input → hidden → hidden → output, ReLU between.
@@ -58,6 +59,17 @@ impl Mlp {
     /// on the host.
     pub fn params(&self) -> Vec<Vec<f32>> {
         params_of(self)
+    }
+
+    /// This network with the observation standardisation `norm` folded into its first layer
+    /// ([`ObsNorm::fold`]): of the raw observation it computes what `self` computes of the
+    /// standardised one.
+    pub fn with_input_standardised(self, norm: &ObsNorm) -> Mlp {
+        let mut p = self.params();
+        let (w, rest) = p.split_at_mut(1);
+        norm.fold(&mut w[0], &mut rest[0]);
+        let refs: Vec<&[f32]> = p.iter().map(|v| v.as_slice()).collect();
+        with_params(self, &refs)
     }
 
     /// Forward pass without an output activation.
@@ -178,6 +190,9 @@ pub struct Td3 {
     device: Device,
     seed: (u64, u32),
     dims: (usize, usize),
+    /// The observation standardisation applied ahead of both engines (`train.td3.obs_norm`;
+    /// [`crate::learn::obs_norm`]); `None` until it is measured, and without the key.
+    norm: Option<ObsNorm>,
 }
 
 /// The float parameters of `m` in visiting order, on the host.
@@ -279,6 +294,7 @@ impl Td3 {
             device: device.clone(),
             seed: (0, 0),
             dims: (obs_dim, act_dim),
+            norm: None,
         }
     }
 
@@ -301,7 +317,32 @@ impl Td3 {
 
     /// Deterministic actions `μ(s) ∈ [-1, 1]` for a batch of observations (no autodiff).
     pub fn act(&self, obs: Tensor<2>) -> Tensor<2> {
+        let obs = self.standardised(obs);
         self.engine.act(obs, self.dims.1, &self.device)
+    }
+
+    /// `obs` through the observation standardisation, if one is set.
+    fn standardised(&self, obs: Tensor<2>) -> Tensor<2> {
+        match &self.norm {
+            Some(n) => n.apply(obs),
+            None => obs,
+        }
+    }
+
+    /// The observation standardisation the networks see their input through, if any.
+    pub fn obs_norm(&self) -> Option<&ObsNorm> {
+        self.norm.as_ref()
+    }
+
+    /// Sets the observation standardisation (of this learner's observation width): from here on
+    /// `act` and `update` standardise their observations before either engine sees them.
+    pub fn set_obs_norm(&mut self, norm: ObsNorm) {
+        assert_eq!(
+            norm.dim(),
+            self.dims.0,
+            "statistics of the observation width"
+        );
+        self.norm = Some(norm);
     }
 
     /// Deterministic actions of `which` actor (the online one, or the target one that evaluation
@@ -310,6 +351,7 @@ impl Td3 {
         match which {
             crate::config::EvalActor::Online => self.act(obs),
             crate::config::EvalActor::Target => {
+                let obs = self.standardised(obs);
                 self.engine.act_target(obs, self.dims.1, &self.device)
             }
         }
@@ -336,6 +378,18 @@ impl Td3 {
     /// One critic update, and every `policy_delay`-th time an actor update and a target update.
     pub fn update(&mut self, b: &Batch) -> UpdateStats {
         let key = self.key();
+        let standardised;
+        let b = match &self.norm {
+            Some(n) => {
+                standardised = Batch {
+                    obs: n.apply(b.obs.clone()),
+                    next_obs: n.apply(b.next_obs.clone()),
+                    ..b.clone()
+                };
+                &standardised
+            }
+            None => b,
+        };
         let stats = self
             .engine
             .update(&self.cfg, b, self.updates, key, &self.device);
@@ -345,10 +399,14 @@ impl Td3 {
 
     /// Writes networks, targets and optimiser states into `dir` (burnpack files: `actor.bpk`,
     /// `critic.bpk`, their `_target` twins, `actor_opt.bpk` / `critic_opt.bpk` in burn's optimiser
-    /// record format, `updates`). Both engines write and read the same files.
+    /// record format, `updates`, and `obs_norm.json` where the observation is standardised). Both
+    /// engines write and read the same files.
     pub fn save(&self, dir: &std::path::Path) -> Result<(), String> {
         std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
         self.engine.save(dir)?;
+        if let Some(n) = &self.norm {
+            n.write(dir)?;
+        }
         std::fs::write(dir.join("updates"), self.updates.to_string()).map_err(|e| e.to_string())
     }
 
@@ -356,6 +414,17 @@ impl Td3 {
     /// same shapes).
     pub fn load(&mut self, dir: &std::path::Path) -> Result<(), String> {
         self.engine.load(dir, self.dims)?;
+        self.norm = ObsNorm::read(dir)?;
+        if let Some(n) = &self.norm
+            && n.dim() != self.dims.0
+        {
+            return Err(format!(
+                "{}: statistics of {} elements for an observation of {}",
+                dir.join(crate::learn::obs_norm::FILE).display(),
+                n.dim(),
+                self.dims.0
+            ));
+        }
         let u = std::fs::read_to_string(dir.join("updates"))
             .map_err(|x| format!("{}: {x}", dir.join("updates").display()))?;
         self.updates = u
