@@ -12,7 +12,7 @@ use shoal::learn::policy;
 use shoal::train::{RunOptions, new_learners, run};
 
 mod common;
-use common::{TempDir, small_task};
+use common::{TempDir, assert_input_error, small_task, trainer};
 
 fn short(obs_norm: bool, steps: u64) -> Config {
     let mut cfg = small_task();
@@ -35,13 +35,14 @@ fn opts(root: &std::path::Path, resume: Option<std::path::PathBuf>) -> RunOption
     }
 }
 
-/// Each role's statistics in checkpoint `step` of `run`.
-fn statistics(run: &std::path::Path, step: u64) -> Vec<ObsNorm> {
+/// Each role's statistics in checkpoint `step` of `run` (observation widths `dims`).
+fn statistics(run: &std::path::Path, step: u64, dims: &[usize; 3]) -> Vec<ObsNorm> {
     let ck = run.join("checkpoints").join(format!("step_{step}"));
     ROLES
         .iter()
-        .map(|r| {
-            ObsNorm::read(&ck.join(r))
+        .zip(dims)
+        .map(|(r, d)| {
+            ObsNorm::read(&ck.join(r), *d)
                 .unwrap()
                 .unwrap_or_else(|| panic!("{r}: no {FILE} in {}", ck.display()))
         })
@@ -55,7 +56,7 @@ fn a_standardised_run_keeps_its_statistics_and_its_policies_act_on_the_raw_obser
     let first = run(&cfg, &opts(&root, None)).unwrap();
     let p = shoal::sim::env::EnvParams::new(&cfg).unwrap();
     let dims = [p.obs_dim[0], p.obs_dim[1], p.obs_dim[1]];
-    let stats = statistics(&first.run_dir, 200);
+    let stats = statistics(&first.run_dir, 200, &dims);
     for (r, n) in stats.iter().enumerate() {
         assert_eq!(n.dim(), dims[r], "{}: one statistic per element", ROLES[r]);
         // Measured, not the identity: the warm-up moved the observation.
@@ -72,7 +73,7 @@ fn a_standardised_run_keeps_its_statistics_and_its_policies_act_on_the_raw_obser
     let more = short(true, 300);
     run(&more, &opts(&root, Some(first.run_dir.clone()))).unwrap();
     assert_eq!(
-        statistics(&first.run_dir, 300),
+        statistics(&first.run_dir, 300, &dims),
         stats,
         "fixed once measured"
     );
@@ -121,5 +122,27 @@ fn a_run_without_standardisation_writes_no_statistics() {
     for r in ROLES {
         assert!(ck.join(r).join("actor.bpk").exists(), "{r}: checkpointed");
         assert!(!ck.join(r).join(FILE).exists(), "{r}: statistics written");
+    }
+}
+
+#[test]
+fn a_bad_statistics_file_is_one_error_line_naming_it() {
+    let root = TempDir::new("obs-norm-bad");
+    let done = run(&short(true, 100), &opts(&root, None)).unwrap();
+    let file = done
+        .run_dir
+        .join("checkpoints")
+        .join("step_100")
+        .join("leader")
+        .join(FILE);
+    let run_dir = done.run_dir.display().to_string();
+    for text in [
+        "{\"mean\": [0.0]",                       // not JSON
+        "{\"mean\": [0.0], \"std\": [1.0]}",      // one element for a wider observation
+        "{\"mean\": [0.0, 1.0], \"std\": [1.0]}", // lengths differ
+    ] {
+        std::fs::write(&file, text).unwrap();
+        let o = trainer(&["eval", "--policy", &run_dir, "--episodes", "1"]);
+        assert_input_error(&o, &["leader", FILE]);
     }
 }

@@ -1,7 +1,7 @@
 //! Observation standardisation (`train.td3.obs_norm`, not in the paper): each observation
 //! element shifted by its mean and divided by its standard deviation before it reaches the actor
-//! or the critics, so the small ones (the own sway and yaw rates, ~0.05) weigh as much in the
-//! first layer's gradient as the large ones (headings, ±π).
+//! or the critics, so elements of small range weigh in the first layer's gradient as much as the
+//! large ones (headings, ±π).
 //!
 //! The statistics are measured once per role, over the warm-up transitions in the replay when
 //! learning begins, and then held fixed (MODEL.md, "Observation standardisation"): a fixed affine
@@ -90,9 +90,9 @@ impl ObsNorm {
         }
     }
 
-    /// Reads a role's statistics file; `Ok(None)` where there is none (a run without
-    /// standardisation, or a checkpoint from before learning began).
-    pub fn read(dir: &std::path::Path) -> Result<Option<ObsNorm>, String> {
+    /// Reads a role's statistics file for an observation of `dim` elements; `Ok(None)` where
+    /// there is none (a run without standardisation, or a checkpoint from before learning began).
+    pub fn read(dir: &std::path::Path, dim: usize) -> Result<Option<ObsNorm>, String> {
         let path = dir.join(FILE);
         if !path.exists() {
             return Ok(None);
@@ -106,6 +106,13 @@ impl ObsNorm {
             return Err(format!(
                 "{}: needs `mean` and `std` of one length, finite, std > 0",
                 path.display()
+            ));
+        }
+        if n.dim() != dim {
+            return Err(format!(
+                "{}: statistics of {} elements for an observation of {dim}",
+                path.display(),
+                n.dim()
             ));
         }
         Ok(Some(n))

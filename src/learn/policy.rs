@@ -180,20 +180,11 @@ pub fn load_as(dir: &Path, device: &Device, flag: &str) -> Result<Policy, InputE
         // layer, so the actor takes the raw observation (as exported, ONNX and Python do).
         let norm = match file.parent() {
             Some(d) if file.extension().is_some_and(|e| e == "bpk") => {
-                crate::learn::obs_norm::ObsNorm::read(d).map_err(InputError::new)?
+                crate::learn::obs_norm::ObsNorm::read(d, dims[r]).map_err(InputError::new)?
             }
             _ => None,
         };
         let net = match norm {
-            Some(n) if n.dim() != dims[r] => {
-                return Err(InputError::new(format!(
-                    "{}: statistics of {} elements for the {} actor's {} inputs",
-                    file.with_file_name(crate::learn::obs_norm::FILE).display(),
-                    n.dim(),
-                    ROLES[r],
-                    dims[r]
-                )));
-            }
             Some(n) => net.with_input_standardised(&n),
             None => net,
         };

@@ -414,17 +414,7 @@ impl Td3 {
     /// same shapes).
     pub fn load(&mut self, dir: &std::path::Path) -> Result<(), String> {
         self.engine.load(dir, self.dims)?;
-        self.norm = ObsNorm::read(dir)?;
-        if let Some(n) = &self.norm
-            && n.dim() != self.dims.0
-        {
-            return Err(format!(
-                "{}: statistics of {} elements for an observation of {}",
-                dir.join(crate::learn::obs_norm::FILE).display(),
-                n.dim(),
-                self.dims.0
-            ));
-        }
+        self.norm = ObsNorm::read(dir, self.dims.0)?;
         let u = std::fs::read_to_string(dir.join("updates"))
             .map_err(|x| format!("{}: {x}", dir.join("updates").display()))?;
         self.updates = u
