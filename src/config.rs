@@ -477,6 +477,15 @@ pub struct Td3Config {
     /// transitions, measured when learning begins and then fixed; folded into the deployed actor
     /// (`learn::obs_norm`; MODEL.md) (default: false)
     pub obs_norm: bool,
+    /// Atoms of a distributional (C51) critic: each critic outputs a categorical distribution of
+    /// the return over this many evenly spaced values in `[critic_v_min, critic_v_max]`, trained
+    /// by cross-entropy against the projected target distribution (`learn::td3::dist`; MODEL.md);
+    /// 0 = the paper's scalar critics (default: 0)
+    pub critic_atoms: u32,
+    /// Smallest return on the distributional critics' support; targets below it count as it (default: -150.0)
+    pub critic_v_min: f32,
+    /// Largest return on the distributional critics' support (default: 50.0)
+    pub critic_v_max: f32,
 }
 
 impl Default for Td3Config {
@@ -495,6 +504,9 @@ impl Default for Td3Config {
             n_step: 1,
             critic_layer_norm: false,
             obs_norm: false,
+            critic_atoms: 0,
+            critic_v_min: -150.0,
+            critic_v_max: 50.0,
         }
     }
 }
@@ -1089,6 +1101,24 @@ impl Config {
         range("train.td3.critic_lr", l.critic_lr, 1e-8, 1.0)?;
         range("train.td3.gamma", l.gamma as f64, 0.0, 1.0)?;
         range("train.td3.n_step", l.n_step as f64, 1.0, 16.0)?;
+        if l.critic_atoms == 1 {
+            return Err((
+                "train.td3.critic_atoms".into(),
+                "must be 0 (scalar critics) or at least 2 (got 1)".into(),
+            ));
+        }
+        range("train.td3.critic_atoms", l.critic_atoms as f64, 0.0, 1001.0)?;
+        range("train.td3.critic_v_min", l.critic_v_min as f64, -1e6, 1e6)?;
+        range("train.td3.critic_v_max", l.critic_v_max as f64, -1e6, 1e6)?;
+        if l.critic_v_max <= l.critic_v_min {
+            return Err((
+                "train.td3.critic_v_max".into(),
+                format!(
+                    "must exceed train.td3.critic_v_min = {} (got {})",
+                    l.critic_v_min, l.critic_v_max
+                ),
+            ));
+        }
         range("train.td3.tau", l.tau as f64, 0.0, 1.0)?;
         range("train.td3.bc_weight", l.bc_weight as f64, 0.0, 1e6)?;
         range("train.td3.policy_delay", l.policy_delay as f64, 1.0, 1000.0)?;

@@ -179,8 +179,8 @@ fn behaviour_cloning_term_pulls_the_actor_to_demonstrated_actions() {
 /// The CPU path's hand-written update (`shoal::learn::td3::cpu`) against burn's autodiff learner, the
 /// oracle: from the same weights and on the same batches, eight updates (four actor and target
 /// updates) give the same losses and the same networks, with and without the behaviour-cloning
-/// term, with the critics' layer normalisation (`train.td3.critic_layer_norm`) and with the observation
-/// standardisation (`train.td3.obs_norm`). A wrong gradient, Adam step or schedule moves the parameters by ~1e-3 or more after one
+/// term, with the critics' layer normalisation (`train.td3.critic_layer_norm`), with the observation
+/// standardisation (`train.td3.obs_norm`) and with distributional critics (`train.td3.critic_atoms`). A wrong gradient, Adam step or schedule moves the parameters by ~1e-3 or more after one
 /// update (the learning rates); float reassociation stays near 1e-6.
 #[test]
 fn hand_written_cpu_update_matches_burns_autodiff() {
@@ -191,12 +191,14 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             "{what}: burn {a} vs cpu {b}"
         );
     };
-    // (behaviour cloning, critics' layer norm, observation standardisation)
-    for (bc, norm, standardise) in [
-        (0.0f32, false, false),
-        (2.5, false, false),
-        (0.0, true, false),
-        (0.0, false, true),
+    // (behaviour cloning, critics' layer norm, observation standardisation, atoms)
+    for (bc, norm, standardise, atoms) in [
+        (0.0f32, false, false, 0u32),
+        (2.5, false, false, 0),
+        (0.0, true, false, 0),
+        (0.0, false, true, 0),
+        (0.0, false, false, 21),
+        (2.5, true, false, 21),
     ] {
         let cfg = Td3Config {
             hidden: [64, 48],
@@ -204,6 +206,9 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             batch_size: 96,
             bc_weight: bc,
             critic_layer_norm: norm,
+            critic_atoms: atoms,
+            critic_v_min: -3.0,
+            critic_v_max: 3.0,
             ..Td3Config::default()
         };
         let mut oracle =
@@ -212,10 +217,19 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
         assert!(cpu.engine() == LearnerEngine::Cpu && oracle.engine() == LearnerEngine::Burn);
         cpu.start_from(&oracle);
         // The same networks without the case's feature (the critics' layer normalisation, or the
-        // observation standardisation): it must change the update.
-        let plain_cfg = Td3Config {
-            critic_layer_norm: if standardise { norm } else { !norm },
-            ..cfg.clone()
+        // observation standardisation; for distributional critics, another support): it must
+        // change the update.
+        let plain_cfg = if atoms > 0 {
+            Td3Config {
+                critic_v_min: -5.0,
+                critic_v_max: 4.0,
+                ..cfg.clone()
+            }
+        } else {
+            Td3Config {
+                critic_layer_norm: if standardise { norm } else { !norm },
+                ..cfg.clone()
+            }
         };
         let mut plain = Td3::new(9, 2, plain_cfg, &device).seeded(5, 1);
         plain.start_from(&oracle);
@@ -229,6 +243,10 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             cpu.set_obs_norm(n);
         }
         assert_eq!(cpu.actor_params(), oracle.actor_params());
+        // A critic has one output, or one logit per atom.
+        let width = cpu.critic_params()[5].len();
+        assert_eq!(width, (atoms as usize).max(1), "critic outputs");
+        assert_eq!(oracle.critic_params()[5].len(), width);
         let start = cpu.actor_params();
         for u in 0..8u64 {
             let n = cfg.batch_size;
@@ -255,9 +273,11 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
             };
             let (so, sc) = (oracle.update(&b), cpu.update(&b));
             let sp = plain.update(&b);
+            // (A distributional critic's cross-entropy starts near log A whatever its target, so
+            // that case compares the trained critics below instead.)
             assert!(
-                (sp.critic_loss - sc.critic_loss).abs() > 1e-4 * sc.critic_loss.abs(),
-                "update {u}: the critic loss is the same with and without the feature (layer norm {norm}, standardised {standardise})"
+                atoms > 0 || (sp.critic_loss - sc.critic_loss).abs() > 1e-4 * sc.critic_loss.abs(),
+                "update {u}: the critic loss is the same with and without the feature (layer norm {norm}, standardised {standardise}, atoms {atoms})"
             );
             close(so.critic_loss, sc.critic_loss, "critic loss");
             close(so.q_mean, sc.q_mean, "mean Q");
@@ -273,13 +293,17 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0f32, f32::max)
         };
+        if atoms > 0 {
+            let apart = max_diff(plain.critic_params(), cpu.critic_params());
+            assert!(apart > 1e-4, "the support does not change the critics ({apart})");
+        }
         let moved = max_diff(start, cpu.actor_params());
         assert!(moved > 1e-3, "the actor trained (moved {moved})");
         let da = max_diff(oracle.actor_params(), cpu.actor_params());
         let dc = max_diff(oracle.critic_params(), cpu.critic_params());
         assert!(
             da < 1e-5 && dc < 1e-5,
-            "bc {bc}, layer norm {norm}, standardised {standardise}: actor differs by {da}, critics by {dc}"
+            "bc {bc}, layer norm {norm}, standardised {standardise}, atoms {atoms}: actor differs by {da}, critics by {dc}"
         );
         let obs = Tensor::<2>::random([32, 9], Distribution::Uniform(-1.0, 1.0), &device);
         let (ao, ac) = (oracle.act(obs.clone()), cpu.act(obs.clone()));

@@ -113,7 +113,7 @@ fn clustered_obstacles_stand_beside_the_previous_one_with_a_gap_in_range() {
 }
 
 #[test]
-fn bad_variety_n_step_and_eval_actor_keys_are_refused_with_their_names() {
+fn bad_variety_learner_and_eval_actor_keys_are_refused_with_their_names() {
     let dir = TempDir::new("variety-keys");
     for (file, body, key) in [
         ("f.toml", "[current]\nfraction = 1.5\n", "current.fraction"),
@@ -147,6 +147,17 @@ fn bad_variety_n_step_and_eval_actor_keys_are_refused_with_their_names() {
             "o.toml",
             "[train.td3]\nobs_norm = \"yes\"\n",
             "train.td3.obs_norm",
+        ),
+        ("z.toml", "[train.td3]\ncritic_atoms = 1\n", "train.td3.critic_atoms"),
+        (
+            "v.toml",
+            "[train.td3]\ncritic_atoms = 51\ncritic_v_min = 10.0\ncritic_v_max = -10.0\n",
+            "train.td3.critic_v_max",
+        ),
+        (
+            "w.toml",
+            "[train.td3]\ncritic_v_min = \"low\"\n",
+            "train.td3.critic_v_min",
         ),
     ] {
         let cfg = write(dir.path(), file, body);

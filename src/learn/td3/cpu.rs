@@ -21,6 +21,7 @@
 
 use crate::config::Td3Config;
 use crate::learn::td3::batch::UpdateStats;
+use crate::learn::td3::dist::{self, Support};
 use crate::sim::rng::{Key, Stream, normal};
 
 /// One fully connected ReLU network's parameters (see the module docs for the layout).
@@ -233,24 +234,30 @@ fn backward(
         matmul(&mut g[4], &c.h2, dout, (h2, rows, o), true, false, false);
         col_sums(&mut g[5], dout, rows);
     }
-    // d2 = dout · W3ᵀ ⊙ [h2 > 0]: an outer product for out ≤ 2, as a loop over W3ᵀ's rows.
-    resize(&mut c.w3t, o * h2);
-    for j in 0..h2 {
-        for k in 0..o {
-            c.w3t[k * h2 + j] = p[4][j * o + k];
-        }
-    }
+    // d2 = dout · W3ᵀ ⊙ [h2 > 0]: an outer product for out ≤ 2, as a loop over W3ᵀ's rows; a
+    // matrix product for the many outputs of a distributional critic.
     resize(&mut c.d2, rows * h2);
-    for r in 0..rows {
-        let d2 = &mut c.d2[r * h2..(r + 1) * h2];
-        d2.fill(0.0);
-        for k in 0..o {
-            let g = dout[r * o + k];
-            for (d, w) in d2.iter_mut().zip(&c.w3t[k * h2..(k + 1) * h2]) {
-                *d += g * w;
+    if o > 2 {
+        matmul(&mut c.d2, dout, &p[4], (rows, o, h2), false, true, false);
+        relu_mask(&mut c.d2, &c.h2);
+    } else {
+        resize(&mut c.w3t, o * h2);
+        for j in 0..h2 {
+            for k in 0..o {
+                c.w3t[k * h2 + j] = p[4][j * o + k];
             }
         }
-        relu_mask(d2, &c.h2[r * h2..(r + 1) * h2]);
+        for r in 0..rows {
+            let d2 = &mut c.d2[r * h2..(r + 1) * h2];
+            d2.fill(0.0);
+            for k in 0..o {
+                let g = dout[r * o + k];
+                for (d, w) in d2.iter_mut().zip(&c.w3t[k * h2..(k + 1) * h2]) {
+                    *d += g * w;
+                }
+            }
+            relu_mask(d2, &c.h2[r * h2..(r + 1) * h2]);
+        }
     }
     if net.norm {
         layer_norm_backward(&mut c.d2, &c.n2, &c.inv2, rows);
@@ -346,6 +353,8 @@ struct Critic {
     grads: Vec<Vec<f32>>,
     cache: Cache,
     dq: Vec<f32>,
+    /// A distributional critic's softmax of the last forward.
+    probs: Vec<f32>,
 }
 
 impl Critic {
@@ -356,21 +365,55 @@ impl Critic {
             net,
             cache: Cache::default(),
             dq: Vec::new(),
+            probs: Vec::new(),
         }
     }
 
-    /// Forward on `x`, the gradient of `½·mean((q − y)²)`, an Adam step; returns (`Σ(q − y)²`,
-    /// `Σ q`) before the step.
-    fn train(&mut self, x: &[f32], y: &[f32], rows: usize, lr: f32) -> (f64, f64) {
+    /// Forward on `x`, the gradient of `½·mean((q − y)²)` (of `½·mean cross-entropy` against the
+    /// target distributions `y`, `rows × A`, for a distributional critic with atom values `z`), an
+    /// Adam step; returns (`Σ(q − y)²` or `Σ cross-entropy`, `Σ Q`) before the step.
+    fn train(
+        &mut self,
+        x: &[f32],
+        y: &[f32],
+        rows: usize,
+        lr: f32,
+        z: Option<&[f32]>,
+    ) -> (f64, f64) {
         forward(&self.net, x, rows, &mut self.cache);
-        resize(&mut self.dq, rows);
         let (mut se, mut sq) = (0.0f64, 0.0f64);
-        for r in 0..rows {
-            let e = self.cache.out[r] - y[r];
-            se += (e as f64) * (e as f64);
-            sq += self.cache.out[r] as f64;
-            // d/dq of ½·(mean e₁² + mean e₂²) = e / rows.
-            self.dq[r] = e / rows as f32;
+        if let Some(z) = z {
+            let a = z.len();
+            resize(&mut self.dq, rows * a);
+            self.probs.clear();
+            self.probs.extend_from_slice(&self.cache.out);
+            dist::softmax_rows(&mut self.probs, a);
+            for r in 0..rows {
+                let (q, p, m) = (
+                    &self.cache.out[r * a..(r + 1) * a],
+                    &self.probs[r * a..(r + 1) * a],
+                    &y[r * a..(r + 1) * a],
+                );
+                // log softmax(q)_i = q_i − max − log Σ exp(q − max).
+                let top = q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                let lse = q.iter().map(|v| (v - top).exp()).sum::<f32>().ln() + top;
+                let ce: f32 = q.iter().zip(m).map(|(q, m)| -m * (q - lse)).sum();
+                se += ce as f64;
+                sq += dist::expected(p, z) as f64;
+                // d/dq of ½·mean cross-entropy = ½ (softmax − m) / rows (Σ m = 1).
+                for i in 0..a {
+                    self.dq[r * a + i] = 0.5 * (p[i] - m[i]) / rows as f32;
+                }
+            }
+        } else {
+            resize(&mut self.dq, rows);
+            for r in 0..rows {
+                let e = self.cache.out[r] - y[r];
+                se += (e as f64) * (e as f64);
+                sq += self.cache.out[r] as f64;
+                // d/dq of ½·(mean e₁² + mean e₂²) = e / rows.
+                self.dq[r] = e / rows as f32;
+            }
         }
         backward(
             &self.net,
@@ -403,6 +446,10 @@ pub struct Learner {
     pi: Vec<f32>,
     /// Whether the critics (and their targets) are layer-normalised.
     critic_norm: bool,
+    /// A distributional critic's support and its atom values ([`dist`]); `None` for scalar critics.
+    support: Option<(Support, Vec<f32>)>,
+    /// The target critics' softmax, per critic.
+    target_probs: [Vec<f32>; 2],
 }
 
 /// Row ranges of the two halves of a batch.
@@ -422,10 +469,14 @@ struct ActorPart {
     dpi_q: Vec<f32>,
     dq: Vec<f32>,
     grads: Vec<Vec<f32>>,
+    /// A distributional critic's softmax and expected values per row.
+    probs: Vec<f32>,
+    values: Vec<f32>,
 }
 
 impl ActorPart {
-    /// `π(s)` and `Q1(s, π(s))` on rows `r0..r1`; returns (`Σ Q`, `Σ |Q|`, `Σ demo·‖π − a‖²`).
+    /// `π(s)` and `Q1(s, π(s))` on rows `r0..r1` (the expected value over the atom values `z`
+    /// of a distributional critic); returns (`Σ Q`, `Σ |Q|`, `Σ demo·‖π − a‖²`).
     fn forward(
         &mut self,
         actor: &Net,
@@ -433,6 +484,7 @@ impl ActorPart {
         b: &HostBatch,
         (r0, r1): (usize, usize),
         bc_weight: f32,
+        z: Option<&[f32]>,
     ) -> (f64, f64, f64) {
         let rows = r1 - r0;
         let o = actor.dims[0];
@@ -443,8 +495,19 @@ impl ActorPart {
         self.pi.extend(self.actor.out.iter().map(|v| v.tanh()));
         concat(&mut self.x, obs, &self.pi, rows);
         forward(q1, &self.x, rows, &mut self.q);
-        let sq = self.q.out.iter().map(|v| *v as f64).sum();
-        let sa = self.q.out.iter().map(|v| v.abs() as f64).sum();
+        if let Some(z) = z {
+            self.probs.clear();
+            self.probs.extend_from_slice(&self.q.out);
+            dist::softmax_rows(&mut self.probs, z.len());
+            self.values.clear();
+            let values = self.probs.chunks_exact(z.len()).map(|p| dist::expected(p, z));
+            self.values.extend(values);
+        } else {
+            self.values.clear();
+            self.values.extend_from_slice(&self.q.out);
+        }
+        let sq = self.values.iter().map(|v| *v as f64).sum();
+        let sa = self.values.iter().map(|v| v.abs() as f64).sum();
         let mut bc = 0.0f64;
         if let (Some(demo), true) = (b.demo, bc_weight > 0.0) {
             for r in 0..rows {
@@ -458,7 +521,8 @@ impl ActorPart {
     }
 
     /// The actor's parameter gradients on rows `r0..r1` into `self.grads`, given `dL/dQ` per row
-    /// (`dq`) and the behaviour-cloning weight (`bc_w`, 0 = none) over a batch of `total` rows.
+    /// (`dq`) and the behaviour-cloning weight (`bc_w`, 0 = none) over a batch of `total` rows;
+    /// `z` as in [`ActorPart::forward`].
     #[allow(clippy::too_many_arguments)]
     fn backward(
         &mut self,
@@ -469,6 +533,7 @@ impl ActorPart {
         dq: f32,
         bc_w: f32,
         total: usize,
+        z: Option<&[f32]>,
     ) {
         let rows = r1 - r0;
         let o = actor.dims[0];
@@ -481,7 +546,16 @@ impl ActorPart {
             return;
         }
         self.dq.clear();
-        self.dq.resize(rows, dq);
+        match z {
+            None => self.dq.resize(rows, dq),
+            // dQ/dlogit_i = p_i (z_i − Q).
+            Some(z) => {
+                for (p, q) in self.probs.chunks_exact(z.len()).zip(&self.values) {
+                    self.dq
+                        .extend(p.iter().zip(z).map(|(p, zi)| dq * p * (zi - q)));
+                }
+            }
+        }
         resize(&mut self.dpi_q, rows * a);
         backward(
             q1,
@@ -544,8 +618,15 @@ fn concat(out: &mut Vec<f32>, obs: &[f32], act: &[f32], rows: usize) {
 
 impl Learner {
     /// A learner from initial networks (the targets start as copies); `critic_norm` makes the
-    /// critics layer-normalised ([`Net::norm`]).
-    pub fn new(actor: Net, mut q1: Net, mut q2: Net, critic_norm: bool) -> Learner {
+    /// critics layer-normalised ([`Net::norm`]); `support` makes them distributional (their
+    /// outputs are its atoms' logits).
+    pub fn new(
+        actor: Net,
+        mut q1: Net,
+        mut q2: Net,
+        critic_norm: bool,
+        support: Option<Support>,
+    ) -> Learner {
         q1.norm = critic_norm;
         q2.norm = critic_norm;
         Learner {
@@ -562,6 +643,8 @@ impl Learner {
             y: Vec::new(),
             pi: Vec::new(),
             critic_norm,
+            support: support.map(|s| (s, s.values())),
+            target_probs: Default::default(),
         }
     }
 
@@ -655,19 +738,44 @@ impl Learner {
         let x = &self.x;
         let [t1n, t2n] = &self.critic_targets;
         rayon::join(|| forward(t1n, x, rows, c1), || forward(t2n, x, rows, c2));
-        resize(&mut self.y, rows);
-        for r in 0..rows {
-            let t = c1.out[r].min(c2.out[r]);
-            self.y[r] = b.reward[r] + b.discount[r] * t;
+        if let Some((s, z)) = &self.support {
+            // The lower-valued target distribution, projected ([`dist`]).
+            let a = s.atoms;
+            let [p1, p2] = &mut self.target_probs;
+            for (p, c) in [(&mut *p1, &*c1), (&mut *p2, &*c2)] {
+                p.clear();
+                p.extend_from_slice(&c.out);
+                dist::softmax_rows(p, a);
+            }
+            resize(&mut self.y, rows * a);
+            for r in 0..rows {
+                let (q1, q2) = (&p1[r * a..(r + 1) * a], &p2[r * a..(r + 1) * a]);
+                let p = if dist::expected(q1, z) < dist::expected(q2, z) {
+                    q1
+                } else {
+                    q2
+                };
+                let out = &mut self.y[r * a..(r + 1) * a];
+                s.project_row(z, p, b.reward[r], b.discount[r], out);
+            }
+        } else {
+            resize(&mut self.y, rows);
+            for r in 0..rows {
+                let t = c1.out[r].min(c2.out[r]);
+                self.y[r] = b.reward[r] + b.discount[r] * t;
+            }
         }
 
         // ── critics, on two threads ──
         concat(&mut self.x, b.obs, b.act, rows);
         let lr = cfg.critic_lr as f32;
         let (x, y) = (&self.x, &self.y);
+        let z = self.support.as_ref().map(|(_, z)| z.as_slice());
         let [k1, k2] = &mut self.critics;
-        let ((se1, sq1), (se2, _)) =
-            rayon::join(|| k1.train(x, y, rows, lr), || k2.train(x, y, rows, lr));
+        let ((se1, sq1), (se2, _)) = rayon::join(
+            || k1.train(x, y, rows, lr, z),
+            || k2.train(x, y, rows, lr, z),
+        );
         let n = rows as f64;
         let critic_loss = (0.5 * (se1 / n + se2 / n)) as f32;
         let q_mean = (sq1 / n) as f32;
@@ -679,8 +787,8 @@ impl Learner {
             let (actor, q1) = (&self.actor, &self.critics[0].net);
             let [p0, p1] = &mut self.parts;
             let sums = rayon::join(
-                || p0.forward(actor, q1, b, halves[0], cfg.bc_weight),
-                || p1.forward(actor, q1, b, halves[1], cfg.bc_weight),
+                || p0.forward(actor, q1, b, halves[0], cfg.bc_weight, z),
+                || p1.forward(actor, q1, b, halves[1], cfg.bc_weight, z),
             );
             let (sq, sa, bc) = (
                 sums.0.0 + sums.1.0,
@@ -700,8 +808,8 @@ impl Learner {
             let dq = -1.0 / (rows as f32 * scale);
             let bc_w = if bc_on { cfg.bc_weight } else { 0.0 };
             rayon::join(
-                || p0.backward(actor, q1, b, halves[0], dq, bc_w, rows),
-                || p1.backward(actor, q1, b, halves[1], dq, bc_w, rows),
+                || p0.backward(actor, q1, b, halves[0], dq, bc_w, rows, z),
+                || p1.backward(actor, q1, b, halves[1], dq, bc_w, rows, z),
             );
             for (g, (g0, g1)) in self
                 .actor_grads

@@ -14,6 +14,7 @@
 
 pub mod batch;
 pub mod cpu;
+pub mod dist;
 
 pub use batch::{Batch, UpdateStats};
 
@@ -24,7 +25,7 @@ use std::collections::HashMap;
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
 use burn::nn::{Linear, LinearConfig};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::activation::relu;
+use burn::tensor::activation::{log_softmax, relu, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::learn::obs_norm::ObsNorm;
@@ -178,6 +179,8 @@ trait Engine: Send {
 struct CpuParts {
     learner: Box<cpu::Learner>,
     templates: Box<(Mlp, Twin)>,
+    /// Outputs per critic: 1, or the atoms of a distributional critic.
+    width: usize,
 }
 
 /// One TD3 learner.
@@ -259,9 +262,12 @@ impl Td3 {
     ) -> Self {
         let ad = device.clone().autodiff();
         let actor = Mlp::new(obs_dim, act_dim, cfg.hidden, &ad);
+        // One output per critic, or one logit per atom of a distributional critic.
+        let support = dist::Support::of(&cfg);
+        let width = support.map_or(1, |s| s.atoms);
         let critic = Twin {
-            q1: Mlp::new(obs_dim + act_dim, 1, cfg.hidden, &ad),
-            q2: Mlp::new(obs_dim + act_dim, 1, cfg.hidden, &ad),
+            q1: Mlp::new(obs_dim + act_dim, width, cfg.hidden, &ad),
+            q2: Mlp::new(obs_dim + act_dim, width, cfg.hidden, &ad),
         };
         let engine: Box<dyn Engine> = if engine == LearnerEngine::Burn {
             Box::new(BurnParts {
@@ -278,13 +284,15 @@ impl Td3 {
             };
             let learner = cpu::Learner::new(
                 net(&actor, obs_dim, act_dim),
-                net(&critic.q1, obs_dim + act_dim, 1),
-                net(&critic.q2, obs_dim + act_dim, 1),
+                net(&critic.q1, obs_dim + act_dim, width),
+                net(&critic.q2, obs_dim + act_dim, width),
                 cfg.critic_layer_norm,
+                support,
             );
             Box::new(CpuParts {
                 learner: Box::new(learner),
                 templates: Box::new((actor.valid(), critic.valid())),
+                width,
             })
         };
         Td3 {
@@ -581,10 +589,24 @@ impl BurnParts {
         let next_act =
             (self.actor_target.forward(b.next_obs.clone()).tanh() + eps).clamp(-1.0, 1.0);
         let norm = cfg.critic_layer_norm;
+        let support = dist::Support::of(cfg);
         let (t1, t2) = self
             .critic_target
             .forward(b.next_obs.clone(), next_act, norm);
-        let y = b.reward.clone() + b.discount.clone() * t1.min_pair(t2);
+        let y = match &support {
+            // Scalar critics: R + D · min(Q1', Q2').
+            None => b.reward.clone() + b.discount.clone() * t1.min_pair(t2),
+            // Distributional: the lower-valued target distribution, projected ([`dist`]).
+            Some(s) => {
+                let z = s.row(device);
+                let (p1, p2) = (softmax(t1, 1), softmax(t2, 1));
+                let v1 = (p1.clone() * z.clone()).sum_dim(1);
+                let v2 = (p2.clone() * z).sum_dim(1);
+                let pick = v1.lower(v2).float();
+                let p = p1 * pick.clone() + p2 * pick.neg().add_scalar(1.0);
+                s.project(p, b.reward.clone(), b.discount.clone())
+            }
+        };
 
         // ── critic ──
         let (obs, act, y) = (
@@ -593,9 +615,19 @@ impl BurnParts {
             y.autodiff(),
         );
         let (q1, q2) = self.critic.forward(obs.clone(), act, norm);
-        let l1 = (q1.clone() - y.clone()).powi_scalar(2).mean();
-        let l2 = (q2 - y).powi_scalar(2).mean();
-        let loss = (l1 + l2).mul_scalar(0.5);
+        let (loss, q1) = match &support {
+            None => {
+                let l1 = (q1.clone() - y.clone()).powi_scalar(2).mean();
+                let l2 = (q2 - y).powi_scalar(2).mean();
+                ((l1 + l2).mul_scalar(0.5), q1)
+            }
+            Some(s) => {
+                // ½ (cross-entropy of q1 + of q2) against the projected target, per row.
+                let ce = |q: Tensor<2>| (log_softmax(q, 1) * y.clone()).sum_dim(1).mean().neg();
+                let loss = (ce(q1.clone()) + ce(q2)).mul_scalar(0.5);
+                (loss, (softmax(q1, 1) * s.row(device).autodiff()).sum_dim(1))
+            }
+        };
         let stats_q = q1.inner().mean().into_scalar::<f32>();
         let critic_loss = loss.clone().inner().into_scalar::<f32>();
         let grads = GradientsParams::from_grads(loss.backward(), &self.critic);
@@ -609,6 +641,10 @@ impl BurnParts {
             let pi = self.actor.forward(obs.clone()).tanh();
             let x = Tensor::cat(vec![obs, pi.clone()], 1);
             let q = self.critic.q1.forward_norm(x, norm);
+            let q = match &support {
+                None => q,
+                Some(s) => (softmax(q, 1) * s.row(device).autodiff()).sum_dim(1),
+            };
             let loss = match &b.demo {
                 Some(demo) if cfg.bc_weight > 0.0 => {
                     // TD3+BC (Fujimoto & Gu 2021): −Q / max(mean|Q|, 1) + w · mean(demo · ‖π(s) − a‖²).
@@ -800,7 +836,8 @@ impl Engine for CpuParts {
         let mut c = c;
         let q2 = c.split_off(6);
         let net = |p, i, o| cpu::Net::from_params(p, i, o).expect("same shapes");
-        let (actor, q1, q2) = (net(a, o, i), net(c, o + i, 1), net(q2, o + i, 1));
+        let w = self.width;
+        let (actor, q1, q2) = (net(a, o, i), net(c, o + i, w), net(q2, o + i, w));
         self.learner
             .set_nets([actor.clone(), q1.clone(), q2.clone(), actor, q1, q2]);
     }
@@ -859,7 +896,7 @@ impl Engine for CpuParts {
         let e = |what: &str, err: burn::store::RecordError| {
             format!("{}: {err}", dir.join(what).display())
         };
-        let (learner, templates) = (&mut self.learner, &self.templates);
+        let (learner, templates, w) = (&mut self.learner, &self.templates, self.width);
         let (a, c) = (&templates.0, &templates.1);
         let (o, i) = dims;
         let load_a = |f: &str| -> Result<cpu::Net, String> {
@@ -873,8 +910,8 @@ impl Engine for CpuParts {
             let q2 = p.split_off(6);
             let bad = || format!("{}: not twin critics of this shape", dir.join(f).display());
             Ok((
-                cpu::Net::from_params(p, o + i, 1).ok_or_else(bad)?,
-                cpu::Net::from_params(q2, o + i, 1).ok_or_else(bad)?,
+                cpu::Net::from_params(p, o + i, w).ok_or_else(bad)?,
+                cpu::Net::from_params(q2, o + i, w).ok_or_else(bad)?,
             ))
         };
         let actor = load_a("actor.bpk")?;
