@@ -34,14 +34,25 @@ fn bandit_batch(n: usize, policy: Option<&Td3>, noise: f32, device: &Device) -> 
     (b, mean)
 }
 
+/// With scalar critics, and with distributional ones (C51 on 51 atoms over the bandit's rewards,
+/// [-8, 0]).
 #[test]
 fn td3_learns_a_contextual_bandit_to_near_its_optimum() {
+    for atoms in [0u32, 51] {
+        learns_the_bandit(atoms);
+    }
+}
+
+fn learns_the_bandit(atoms: u32) {
     let device = Device::flex();
     device.seed(7);
     let cfg = Td3Config {
         hidden: [64, 64],
         critic_lr: 1e-3,
         batch_size: 128,
+        critic_atoms: atoms,
+        critic_v_min: -8.0,
+        critic_v_max: 0.0,
         ..Td3Config::default()
     };
     let mut agent = Td3::new(2, 2, cfg.clone(), &device);
@@ -63,7 +74,7 @@ fn td3_learns_a_contextual_bandit_to_near_its_optimum() {
     );
     assert!(
         trained > -0.1,
-        "trained return {trained} (untrained {untrained}, optimum 0)"
+        "atoms {atoms}: trained return {trained} (untrained {untrained}, optimum 0)"
     );
     assert!(agent.is_finite());
 }
@@ -326,13 +337,23 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
 /// A checkpoint holds everything the next update depends on (networks, targets, Adam moments and
 /// step counts, the update counter), in one format for both engines: a learner loaded from it
 /// makes the same updates as the one that wrote it — bit for bit with the same engine, to float
-/// rounding across engines (CPU ↔ burn autodiff).
+/// rounding across engines (CPU ↔ burn autodiff); with scalar and with distributional critics,
+/// and a distributional checkpoint is refused, naming its critic file, by a scalar learner.
 #[test]
 fn checkpoints_round_trip_within_and_across_learner_engines() {
+    for atoms in [0u32, 11] {
+        checkpoints_round_trip(atoms);
+    }
+}
+
+fn checkpoints_round_trip(atoms: u32) {
     let device = Device::flex();
     let cfg = Td3Config {
         hidden: [32, 24],
         batch_size: 64,
+        critic_atoms: atoms,
+        critic_v_min: -2.0,
+        critic_v_max: 2.0,
         ..Td3Config::default()
     };
     let (s, _) = bandit_batch(512, None, 0.0, &device);
@@ -371,10 +392,19 @@ fn checkpoints_round_trip_within_and_across_learner_engines() {
                 .fold(0.0f32, f32::max)
         };
         let case = format!(
-            "written by {}, read by {}",
+            "atoms {atoms}, written by {}, read by {}",
             name(writer_burn),
             name(reader_burn)
         );
+        if atoms > 0 {
+            let scalar = Td3Config {
+                critic_atoms: 0,
+                ..cfg.clone()
+            };
+            let mut other = Td3::with_engine(2, 2, scalar, &device, engine(reader_burn));
+            let e = other.load(&dir).expect_err("a scalar learner loads C51 critics");
+            assert!(e.contains("critic.bpk"), "{case}: {e}");
+        }
         let (da, dc) = (
             diff(a.actor_params(), b.actor_params()),
             diff(a.critic_params(), b.critic_params()),
@@ -390,6 +420,14 @@ fn checkpoints_round_trip_within_and_across_learner_engines() {
             far > 1e-3,
             "{case}: loaded actor within {far} of a fresh one"
         );
+    }
+}
+
+fn engine(burn: bool) -> LearnerEngine {
+    if burn {
+        LearnerEngine::Burn
+    } else {
+        LearnerEngine::Cpu
     }
 }
 
