@@ -482,7 +482,7 @@ pub struct Td3Config {
     /// by cross-entropy against the projected target distribution (`learn::td3::dist`; MODEL.md);
     /// 0 = the paper's scalar critics (default: 0)
     pub critic_atoms: u32,
-    /// Smallest return on the distributional critics' support; targets below it count as it (default: -150.0)
+    /// Smallest return on the distributional critics' support; targets below it count as it (default: -300.0)
     pub critic_v_min: f32,
     /// Largest return on the distributional critics' support (default: 50.0)
     pub critic_v_max: f32,
@@ -505,7 +505,7 @@ impl Default for Td3Config {
             critic_layer_norm: false,
             obs_norm: false,
             critic_atoms: 0,
-            critic_v_min: -150.0,
+            critic_v_min: -300.0,
             critic_v_max: 50.0,
         }
     }
