@@ -438,3 +438,73 @@ fn name(burn: bool) -> &'static str {
         "the CPU learner"
     }
 }
+
+/// The distributional update on a wgpu device (burn's autodiff there, the GPU path's learner;
+/// here the software adapter) equals the CPU learner's: the dense projection and the
+/// `[batch, atoms, atoms]` tensors run on the device as on the host.
+#[test]
+fn distributional_critics_update_alike_on_the_software_adapter() {
+    let Some(gpu) = shoal::gpu::device::test_adapter("distributional_critics_on_wgpu") else {
+        return;
+    };
+    let (host, dev) = (Device::flex(), gpu.device.clone());
+    let cfg = Td3Config {
+        hidden: [32, 24],
+        critic_lr: 1e-3,
+        batch_size: 64,
+        critic_atoms: 21,
+        critic_v_min: -3.0,
+        critic_v_max: 3.0,
+        ..Td3Config::default()
+    };
+    let mut cpu = Td3::new(5, 2, cfg.clone(), &host).seeded(3, 0);
+    let mut wgpu = Td3::new(5, 2, cfg.clone(), &dev).seeded(3, 0);
+    assert_eq!(wgpu.engine(), LearnerEngine::Burn);
+    wgpu.start_from(&cpu);
+    for u in 0..4u64 {
+        let n = cfg.batch_size;
+        let col = |c: usize, salt: u32| -> Vec<f32> {
+            (0..(n * c) as u32)
+                .map(|i| {
+                    let k = shoal::sim::rng::Key::new(u, salt, i);
+                    shoal::sim::rng::normal(k, shoal::sim::rng::Stream::Learner, 0).clamp(-1.0, 1.0)
+                })
+                .collect()
+        };
+        let (obs, act, rew, next) = (col(5, 0), col(2, 1), col(1, 2), col(5, 3));
+        let disc: Vec<f32> = col(1, 4)
+            .iter()
+            .map(|x| if *x <= 0.8 { cfg.gamma } else { 0.0 })
+            .collect();
+        let on = |d: &Device| {
+            let t = |v: &Vec<f32>, c: usize| Tensor::<2>::from_data(TensorData::new(v.clone(), [n, c]), d);
+            Batch {
+                obs: t(&obs, 5),
+                act: t(&act, 2),
+                reward: t(&rew, 1),
+                next_obs: t(&next, 5),
+                discount: t(&disc, 1),
+                demo: None,
+            }
+        };
+        let (sc, sg) = (cpu.update(&on(&host)), wgpu.update(&on(&dev)));
+        assert!(
+            (sc.critic_loss - sg.critic_loss).abs() < 1e-4 * (1.0 + sc.critic_loss.abs()),
+            "update {u}: critic loss {} on the host, {} on wgpu",
+            sc.critic_loss,
+            sg.critic_loss
+        );
+    }
+    let diff = |x: Vec<Vec<f32>>, y: Vec<Vec<f32>>| {
+        x.iter()
+            .flatten()
+            .zip(y.iter().flatten())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max)
+    };
+    let (da, dc) = (
+        diff(cpu.actor_params(), wgpu.actor_params()),
+        diff(cpu.critic_params(), wgpu.critic_params()),
+    );
+    assert!(da < 1e-4 && dc < 1e-4, "actor differs by {da}, critics by {dc}");
+}
