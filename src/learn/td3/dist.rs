@@ -93,19 +93,6 @@ impl Support {
     }
 }
 
-/// Device: the log-softmax of each row of `x` (`[n, A]`), from elementary operations so that it
-/// stays on the autodiff graph on every backend (burn's fused `log_softmax` lost it on wgpu).
-/// The row maximum is subtracted first for range; its gradient cancels.
-pub fn log_softmax(x: Tensor<2>) -> Tensor<2> {
-    let shifted = x.clone() - x.max_dim(1);
-    shifted.clone() - shifted.exp().sum_dim(1).log()
-}
-
-/// Device: the softmax of each row of `x` (`[n, A]`), as `exp(log_softmax)`.
-pub fn softmax(x: Tensor<2>) -> Tensor<2> {
-    log_softmax(x).exp()
-}
-
 /// Host: each row of `logits` (`rows × A`) to its softmax, in place.
 pub fn softmax_rows(x: &mut [f32], atoms: usize) {
     for row in x.chunks_exact_mut(atoms) {

@@ -25,7 +25,7 @@ use std::collections::HashMap;
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
 use burn::nn::{Linear, LinearConfig};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::activation::relu;
+use burn::tensor::activation::{log_softmax, relu, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::learn::obs_norm::ObsNorm;
@@ -601,7 +601,7 @@ impl BurnParts {
             // Distributional: the lower-valued target distribution, projected ([`dist`]).
             Some(s) => {
                 let z = s.row(device);
-                let (p1, p2) = (dist::softmax(t1), dist::softmax(t2));
+                let (p1, p2) = (softmax(t1, 1), softmax(t2, 1));
                 let v1 = (p1.clone() * z.clone()).sum_dim(1);
                 let v2 = (p2.clone() * z).sum_dim(1);
                 let pick = v1.lower(v2).float();
@@ -625,9 +625,9 @@ impl BurnParts {
             }
             Some(s) => {
                 // ½ (cross-entropy of q1 + of q2) against the projected target, per row.
-                let ce = |q: Tensor<2>| (dist::log_softmax(q) * y.clone()).sum_dim(1).mean().neg();
+                let ce = |q: Tensor<2>| (log_softmax(q, 1) * y.clone()).sum_dim(1).mean().neg();
                 let loss = (ce(q1.clone()) + ce(q2)).mul_scalar(0.5);
-                (loss, (dist::softmax(q1) * s.row(device).autodiff()).sum_dim(1))
+                (loss, (softmax(q1, 1) * s.row(device).autodiff()).sum_dim(1))
             }
         };
         let stats_q = q1.inner().mean().into_scalar::<f32>();
@@ -645,7 +645,7 @@ impl BurnParts {
             let q = self.critic.q1.forward_norm(x, norm);
             let q = match &support {
                 None => q,
-                Some(s) => (dist::softmax(q) * s.row(device).autodiff()).sum_dim(1),
+                Some(s) => (softmax(q, 1) * s.row(device).autodiff()).sum_dim(1),
             };
             let loss = match &b.demo {
                 Some(demo) if cfg.bc_weight > 0.0 => {
