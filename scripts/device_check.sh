@@ -16,6 +16,14 @@ echo "build: $(( $(date +%s) - start )) s" | tee -a "$OUT/build.txt"
 SHOAL_TEST_DEVICE=gpu SHOAL_REQUIRE_GPU_TESTS=1 cargo test --release --test wgsl_equivalence 2>&1 | tee "$OUT/equivalence.txt" | grep -E "test result|FAILED|panicked" || true
 "$CARGO_TARGET_DIR/release/trainer" bench --device gpu --envs 256,4096,65536,262144 --secs 2 --json > "$OUT/bench.json" 2> "$OUT/bench.err" || true
 "$CARGO_TARGET_DIR/release/trainer" bench --device gpu --envs 256,4096,65536,262144 --secs 1 2>/dev/null | tee "$OUT/bench.md" || true
+# The learner on the device, scalar against distributional (C51, 101 atoms) critics, 128/128 and
+# batch 256 / 4096 (BENCHMARKS.md, "Distributional (C51) critics"); the C51 test on the hardware adapter.
+SHOAL_TEST_DEVICE=gpu SHOAL_REQUIRE_GPU_TESTS=1 cargo test --release --test learner distributional 2>&1 | grep -E "test result|FAILED|panicked" | tee "$OUT/c51_test.txt" || true
+printf '[train.td3]\nhidden = [128, 128]\n' > "$OUT/scalar.toml"
+printf '[train.td3]\nhidden = [128, 128]\ncritic_atoms = 101\ncritic_v_min = -300.0\n' > "$OUT/c51.toml"
+for c in scalar c51; do
+  "$CARGO_TARGET_DIR/release/trainer" bench --device gpu --envs 256 --secs 1 --learner --config "$OUT/$c.toml" 2>/dev/null | grep -E 'burn autodiff|shoal CPU' | tee "$OUT/learner_$c.md" || true
+done
 # Evaluation at scale: 10 000 episodes of the shipped approach-1 policy on the device and on the
 # CPU reference (the "seconds on a GPU, minutes on the CPU path").
 for d in gpu cpu; do
