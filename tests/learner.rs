@@ -306,7 +306,10 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
         };
         if atoms > 0 {
             let apart = max_diff(plain.critic_params(), cpu.critic_params());
-            assert!(apart > 1e-4, "the support does not change the critics ({apart})");
+            assert!(
+                apart > 1e-4,
+                "the support does not change the critics ({apart})"
+            );
         }
         let moved = max_diff(start, cpu.actor_params());
         assert!(moved > 1e-3, "the actor trained (moved {moved})");
@@ -402,7 +405,9 @@ fn checkpoints_round_trip(atoms: u32) {
                 ..cfg.clone()
             };
             let mut other = Td3::with_engine(2, 2, scalar, &device, engine(reader_burn));
-            let e = other.load(&dir).expect_err("a scalar learner loads C51 critics");
+            let e = other
+                .load(&dir)
+                .expect_err("a scalar learner loads C51 critics");
             assert!(e.contains("critic.bpk"), "{case}: {e}");
         }
         let (da, dc) = (
@@ -477,7 +482,9 @@ fn distributional_critics_update_alike_on_the_software_adapter() {
             .map(|x| if *x <= 0.8 { cfg.gamma } else { 0.0 })
             .collect();
         let on = |d: &Device| {
-            let t = |v: &Vec<f32>, c: usize| Tensor::<2>::from_data(TensorData::new(v.clone(), [n, c]), d);
+            let t = |v: &Vec<f32>, c: usize| {
+                Tensor::<2>::from_data(TensorData::new(v.clone(), [n, c]), d)
+            };
             Batch {
                 obs: t(&obs, 5),
                 act: t(&act, 2),
@@ -506,5 +513,8 @@ fn distributional_critics_update_alike_on_the_software_adapter() {
         diff(cpu.actor_params(), wgpu.actor_params()),
         diff(cpu.critic_params(), wgpu.critic_params()),
     );
-    assert!(da < 1e-4 && dc < 1e-4, "actor differs by {da}, critics by {dc}");
+    assert!(
+        da < 1e-4 && dc < 1e-4,
+        "actor differs by {da}, critics by {dc}"
+    );
 }

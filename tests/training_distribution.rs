@@ -148,7 +148,11 @@ fn bad_variety_learner_and_eval_actor_keys_are_refused_with_their_names() {
             "[train.td3]\nobs_norm = \"yes\"\n",
             "train.td3.obs_norm",
         ),
-        ("z.toml", "[train.td3]\ncritic_atoms = 1\n", "train.td3.critic_atoms"),
+        (
+            "z.toml",
+            "[train.td3]\ncritic_atoms = 1\n",
+            "train.td3.critic_atoms",
+        ),
         (
             "v.toml",
             "[train.td3]\ncritic_atoms = 51\ncritic_v_min = 10.0\ncritic_v_max = -10.0\n",

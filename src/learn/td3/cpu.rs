@@ -500,7 +500,10 @@ impl ActorPart {
             self.probs.extend_from_slice(&self.q.out);
             dist::softmax_rows(&mut self.probs, z.len());
             self.values.clear();
-            let values = self.probs.chunks_exact(z.len()).map(|p| dist::expected(p, z));
+            let values = self
+                .probs
+                .chunks_exact(z.len())
+                .map(|p| dist::expected(p, z));
             self.values.extend(values);
         } else {
             self.values.clear();

@@ -152,7 +152,10 @@ mod tests {
         }
         // A terminal row (d = 0) puts everything on the return, split between its neighbours.
         s.project_row(&z, &p, 3.0, 0.0, &mut m);
-        assert!((m[6] - 0.5).abs() < 1e-6 && (m[7] - 0.5).abs() < 1e-6, "{m:?}");
+        assert!(
+            (m[6] - 0.5).abs() < 1e-6 && (m[7] - 0.5).abs() < 1e-6,
+            "{m:?}"
+        );
         // Returns beyond the support pile up on its end.
         s.project_row(&z, &p, 50.0, 0.9, &mut m);
         assert!((m[10] - 1.0).abs() < 1e-6, "{m:?}");
@@ -163,12 +166,21 @@ mod tests {
         let s = support();
         let z = s.values();
         let device = Device::flex();
-        let rows = [(0.3f32, 0.97f32), (-1.7, 0.5), (3.0, 0.0), (50.0, 0.9), (-4.0, 1.0)];
+        let rows = [
+            (0.3f32, 0.97f32),
+            (-1.7, 0.5),
+            (3.0, 0.0),
+            (50.0, 0.9),
+            (-4.0, 1.0),
+        ];
         let n = rows.len();
         let p = some_distribution(&s);
         let pt = Tensor::<2>::from_data(TensorData::new(p.repeat(n), [n, s.atoms]), &device);
         let col = |f: fn(&(f32, f32)) -> f32| {
-            Tensor::<2>::from_data(TensorData::new(rows.iter().map(f).collect(), [n, 1]), &device)
+            Tensor::<2>::from_data(
+                TensorData::new(rows.iter().map(f).collect(), [n, 1]),
+                &device,
+            )
         };
         let dense = s.project(pt, col(|x| x.0), col(|x| x.1));
         let dense: Vec<f32> = dense.into_data().convert::<f32>().to_vec().unwrap();
@@ -177,7 +189,11 @@ mod tests {
             s.project_row(&z, &p, *r, *d, &mut m);
             for i in 0..s.atoms {
                 let e = dense[k * s.atoms + i];
-                assert!((e - m[i]).abs() < 1e-6, "row {k} atom {i}: {e} against {}", m[i]);
+                assert!(
+                    (e - m[i]).abs() < 1e-6,
+                    "row {k} atom {i}: {e} against {}",
+                    m[i]
+                );
             }
         }
     }

@@ -230,7 +230,8 @@ fn with_params<M: Module>(m: M, params: &[&[f32]]) -> M {
                 // Keep a trained module's parameters on the autodiff graph (the new tensor does
                 // not inherit it on every backend: on wgpu it did not).
                 let (shape, device, grad) = (t.shape(), t.device(), t.is_require_grad());
-                Tensor::from_data(TensorData::new(v.to_vec(), shape), &device).set_require_grad(grad)
+                Tensor::from_data(TensorData::new(v.to_vec(), shape), &device)
+                    .set_require_grad(grad)
             })
         }
     }
