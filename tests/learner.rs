@@ -297,24 +297,17 @@ fn hand_written_cpu_update_matches_burns_autodiff() {
                 close(a, b, "actor loss");
             }
         }
-        let max_diff = |x: Vec<Vec<f32>>, y: Vec<Vec<f32>>| {
-            x.iter()
-                .flatten()
-                .zip(y.iter().flatten())
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0f32, f32::max)
-        };
         if atoms > 0 {
-            let apart = max_diff(plain.critic_params(), cpu.critic_params());
+            let apart = max_abs_diff(plain.critic_params(), cpu.critic_params());
             assert!(
                 apart > 1e-4,
                 "the support does not change the critics ({apart})"
             );
         }
-        let moved = max_diff(start, cpu.actor_params());
+        let moved = max_abs_diff(start, cpu.actor_params());
         assert!(moved > 1e-3, "the actor trained (moved {moved})");
-        let da = max_diff(oracle.actor_params(), cpu.actor_params());
-        let dc = max_diff(oracle.critic_params(), cpu.critic_params());
+        let da = max_abs_diff(oracle.actor_params(), cpu.actor_params());
+        let dc = max_abs_diff(oracle.critic_params(), cpu.critic_params());
         assert!(
             da < 1e-5 && dc < 1e-5,
             "bc {bc}, layer norm {norm}, standardised {standardise}, atoms {atoms}: actor differs by {da}, critics by {dc}"
@@ -387,13 +380,6 @@ fn checkpoints_round_trip(atoms: u32) {
             a.update(&batch);
             b.update(&batch);
         }
-        let diff = |x: Vec<Vec<f32>>, y: Vec<Vec<f32>>| {
-            x.iter()
-                .flatten()
-                .zip(y.iter().flatten())
-                .map(|(p, q)| (p - q).abs())
-                .fold(0.0f32, f32::max)
-        };
         let case = format!(
             "atoms {atoms}, written by {}, read by {}",
             name(writer_burn),
@@ -411,8 +397,8 @@ fn checkpoints_round_trip(atoms: u32) {
             assert!(e.contains("critic.bpk"), "{case}: {e}");
         }
         let (da, dc) = (
-            diff(a.actor_params(), b.actor_params()),
-            diff(a.critic_params(), b.critic_params()),
+            max_abs_diff(a.actor_params(), b.actor_params()),
+            max_abs_diff(a.critic_params(), b.critic_params()),
         );
         if writer_burn == reader_burn {
             assert!(da == 0.0 && dc == 0.0, "{case}: actor {da}, critics {dc}");
@@ -420,12 +406,21 @@ fn checkpoints_round_trip(atoms: u32) {
             assert!(da < 1e-5 && dc < 1e-5, "{case}: actor {da}, critics {dc}");
         }
         // Not vacuous: a learner that kept its initial networks is far from them.
-        let far = diff(fresh.actor_params(), b.actor_params());
+        let far = max_abs_diff(fresh.actor_params(), b.actor_params());
         assert!(
             far > 1e-3,
             "{case}: loaded actor within {far} of a fresh one"
         );
     }
+}
+
+/// The largest absolute difference between two parameter lists, element by element.
+fn max_abs_diff(x: Vec<Vec<f32>>, y: Vec<Vec<f32>>) -> f32 {
+    x.iter()
+        .flatten()
+        .zip(y.iter().flatten())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max)
 }
 
 fn engine(burn: bool) -> LearnerEngine {
@@ -502,16 +497,9 @@ fn distributional_critics_update_alike_on_the_software_adapter() {
             sg.critic_loss
         );
     }
-    let diff = |x: Vec<Vec<f32>>, y: Vec<Vec<f32>>| {
-        x.iter()
-            .flatten()
-            .zip(y.iter().flatten())
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max)
-    };
     let (da, dc) = (
-        diff(cpu.actor_params(), wgpu.actor_params()),
-        diff(cpu.critic_params(), wgpu.critic_params()),
+        max_abs_diff(cpu.actor_params(), wgpu.actor_params()),
+        max_abs_diff(cpu.critic_params(), wgpu.critic_params()),
     );
     assert!(
         da < 1e-4 && dc < 1e-4,
