@@ -394,9 +394,16 @@ impl Critic {
                     &self.probs[r * a..(r + 1) * a],
                     &y[r * a..(r + 1) * a],
                 );
-                // log softmax(q)_i = q_i − max − log Σ exp(q − max).
-                let top = q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-                let lse = q.iter().map(|v| (v - top).exp()).sum::<f32>().ln() + top;
+                // log Σ exp(q) = max − log softmax(q)_argmax (the softmax is ≥ 1/A there, so its
+                // logarithm is finite): one logarithm per row instead of a second pass of exp.
+                let (top_i, top) = q
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .fold((0, f32::NEG_INFINITY), |best, (i, v)| {
+                        if v > best.1 { (i, v) } else { best }
+                    });
+                let lse = top - p[top_i].ln();
                 let ce: f32 = q.iter().zip(m).map(|(q, m)| -m * (q - lse)).sum();
                 se += ce as f64;
                 sq += dist::expected(p, z) as f64;
