@@ -413,6 +413,10 @@ pub struct TrainConfig {
     /// Environments (the first ones) driven by the classical baseline instead of the policy, so
     /// the replay holds demonstrations throughout; CPU path only; not in the paper (default: 0)
     pub guide_envs: u32,
+    /// Treat subnormal floats as zero on the CPU learner's threads (x86-64 FTZ/DAZ, AArch64 FZ;
+    /// `learn::subnormal`): on Intel cores each operation on one costs a microcode assist, and
+    /// Adam's second moments drift there; false = IEEE subnormals (default: true)
+    pub flush_subnormals: bool,
     /// The learner's hyper-parameters.
     pub td3: Td3Config,
 }
@@ -437,6 +441,7 @@ impl Default for TrainConfig {
             eval_actor: EvalActor::Target,
             obstacles_from_step: 0,
             guide_envs: 0,
+            flush_subnormals: true,
             td3: Td3Config::default(),
         }
     }

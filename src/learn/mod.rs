@@ -18,4 +18,5 @@ pub mod obs_norm;
 pub mod policy;
 pub mod replay;
 pub mod roles;
+pub mod subnormal;
 pub mod td3;

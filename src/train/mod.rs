@@ -92,6 +92,7 @@ pub fn new_learners(cfg: &Config, obs_dims: &[usize; 3], device: &Device) -> Vec
 /// Trains per `cfg` and `opts`; returns the summary after the final evaluation.
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<TrainSummary, InputError> {
     let t = &cfg.train;
+    crate::learn::subnormal::set_learner_threads(t.flush_subnormals);
     let mut s = Session::start(cfg, opts)?;
     let started = Instant::now();
     s.log.restart_clock();
@@ -451,8 +452,10 @@ impl<'a> Session<'a> {
         self.measure_obs_norm();
         let batch = self.cfg.train.td3.batch_size;
         let parallel = matches!(self.env, VecEnv::Cpu(_));
+        let flush = self.cfg.train.flush_subnormals;
         for _ in 0..self.cfg.train.updates_per_step {
             let one = |agent: &mut Td3, replay: &Replay| -> Option<UpdateStats> {
+                crate::learn::subnormal::set_this_thread(flush);
                 (!replay.is_empty()).then(|| {
                     let b = replay.sample(batch, agent.key());
                     agent.update(&b)

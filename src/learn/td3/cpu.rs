@@ -396,13 +396,13 @@ impl Critic {
                 );
                 // log Σ exp(q) = max − log softmax(q)_argmax (the softmax is ≥ 1/A there, so its
                 // logarithm is finite): one logarithm per row instead of a second pass of exp.
-                let (top_i, top) = q
-                    .iter()
-                    .copied()
-                    .enumerate()
-                    .fold((0, f32::NEG_INFINITY), |best, (i, v)| {
-                        if v > best.1 { (i, v) } else { best }
-                    });
+                let (top_i, top) =
+                    q.iter()
+                        .copied()
+                        .enumerate()
+                        .fold((0, f32::NEG_INFINITY), |best, (i, v)| {
+                            if v > best.1 { (i, v) } else { best }
+                        });
                 let lse = top - p[top_i].ln();
                 let ce: f32 = q.iter().zip(m).map(|(q, m)| -m * (q - lse)).sum();
                 se += ce as f64;

@@ -183,7 +183,11 @@ mod tests {
             )
         };
         let dense = s.project(pt, col(|x| x.0), col(|x| x.1));
-        let dense: Vec<f32> = dense.into_data().convert::<f32>().to_vec().unwrap();
+        let dense: Vec<f32> = dense
+            .into_data()
+            .convert::<f32>()
+            .try_into_vec::<f32>()
+            .unwrap();
         let mut m = vec![0.0; s.atoms];
         for (k, (r, d)) in rows.iter().enumerate() {
             s.project_row(&z, &p, *r, *d, &mut m);
