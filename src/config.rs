@@ -415,7 +415,8 @@ pub struct TrainConfig {
     pub guide_envs: u32,
     /// Treat subnormal floats as zero on the CPU learner's threads (x86-64 FTZ/DAZ, AArch64 FZ;
     /// `learn::subnormal`): on Intel cores each operation on one costs a microcode assist, and
-    /// Adam's second moments drift there; false = IEEE subnormals (default: true)
+    /// C51 critics' far-atom probabilities and Adam's second moments fall there; false = IEEE
+    /// subnormals (default: true)
     pub flush_subnormals: bool,
     /// The learner's hyper-parameters.
     pub td3: Td3Config,

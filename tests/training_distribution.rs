@@ -163,6 +163,11 @@ fn bad_variety_learner_and_eval_actor_keys_are_refused_with_their_names() {
             "[train.td3]\ncritic_v_min = \"low\"\n",
             "train.td3.critic_v_min",
         ),
+        (
+            "s.toml",
+            "[train]\nflush_subnormals = \"yes\"\n",
+            "train.flush_subnormals",
+        ),
     ] {
         let cfg = write(dir.path(), file, body);
         let o = trainer(&["rollout", "--config", &cfg, "--steps", "1"]);

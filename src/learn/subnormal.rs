@@ -1,8 +1,10 @@
 //! Subnormal floats on the CPU learner's threads (`train.flush_subnormals`).
 //!
-//! Adam's second moments, squares of small gradients, decay into the subnormal range (below
-//! 1.2e-38) as training goes on, and on Intel cores every arithmetic operation with a subnormal
-//! operand or result takes a microcode assist of about a hundred cycles. With the flag on, the
+//! Distributional (C51) critics put softmax probabilities below 1.2e-38 (the subnormal range) on
+//! atoms far from the value, so their cross-entropy gradient and the backward matrix products run
+//! on subnormal operands, and Adam's second moments of gradients that stay near zero decay there
+//! too; on Intel cores every arithmetic operation with a subnormal operand or result takes a
+//! microcode assist of about a hundred cycles. With the flag on, the
 //! threads that run the CPU learner treat subnormal inputs as zero and flush subnormal results to
 //! zero (x86-64: MXCSR's DAZ and FTZ bits; AArch64: FPCR's FZ bit); values that small change no
 //! update measurably (a parameter step of `m / (√v + ε)` with ε = 1e-8 does not see them). The mode
