@@ -551,9 +551,12 @@ fn shipped_recipes_are_the_configs_the_shipped_policies_were_trained_with() {
             shoal::learn::policy::read_meta(&root.join(format!("policies/approach{a}")))
                 .unwrap()
                 .config;
-        // What the command line sets (approach 1, shipped 2026-12-17, is one stage of the main
-        // job's CPU recipe, current included).
+        // What the command line sets (approach 1 is one stage of the main job's CPU recipe,
+        // current included), and the evaluation after training, which the policy never sees
+        // (approach 1, shipped 2026-12-18, trained with `train.eval_episodes = 0` and was
+        // evaluated by scripts/main_job_results.sh).
         trained.seed = recipe.seed;
+        trained.train.eval_episodes = recipe.train.eval_episodes;
         trained.train.steps = recipe.train.steps;
         trained.train.minutes = recipe.train.minutes;
         assert_eq!(recipe, trained, "configs/shipped_approach{a}.toml");
