@@ -476,7 +476,7 @@ fn a_run_exports_to_a_policy_folder_that_eval_and_plot_accept() {
     assert_input_error(&o, &["metrics.csv"]);
 }
 
-/// Both shipped policies load and fly: approach 1 measured 94.9 % over 1 000 episodes and
+/// Both shipped policies load and fly: approach 1 measured 98.5 % over 1 000 episodes and
 /// approach 2 84.0 % (docs/RESULTS.md); 128 episodes leave room for chance.
 #[test]
 fn the_shipped_policies_load_and_fly_the_formation() {
