@@ -99,6 +99,11 @@ pub struct RewardConfig {
     /// vehicle's previous decision (0 at an episode's first, from a centred rudder); not in the
     /// paper, against rudder chatter (MODEL.md) (default: 0.0)
     pub w_rudder_change: f32,
+    /// Share of its direct followers' formation error a vehicle with followers also receives: its
+    /// `distance` and `angle` terms add `formation_share` × the mean of those followers' terms
+    /// (the leader's are otherwise 0). Not in the paper: eq. 16 leaves the leader's course, which
+    /// sets the followers' bearing errors, free of the formation (MODEL.md) (default: 0.0)
+    pub formation_share: f32,
 }
 
 impl Default for RewardConfig {
@@ -116,6 +121,7 @@ impl Default for RewardConfig {
             d_safe: 5.0,
             w_speed: 0.5,
             w_rudder_change: 0.0,
+            formation_share: 0.0,
         }
     }
 }
@@ -985,6 +991,12 @@ impl Config {
             range(&format!("reward.w_{name}"), w as f64, 0.0, 1e6)?;
         }
         range("reward.d_safe", r.d_safe as f64, 0.0, 100.0)?;
+        range(
+            "reward.formation_share",
+            r.formation_share as f64,
+            0.0,
+            10.0,
+        )?;
         let c = &self.current;
         range("current.speed_range[0]", c.speed_range[0] as f64, 0.0, 3.0)?;
         range(

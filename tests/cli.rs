@@ -455,6 +455,7 @@ fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
         ("env.max_steps=0", "[1, 10000000]"),
         ("env.max_steps=many", "env.max_steps"),
         ("train.td3.hidden=[1, 2, 3]", "invalid length 3"),
+        ("reward.formation_share=-0.5", "`reward.formation_share`: must be in [0, 10]"),
         ("max_steps", "key.path=value"),
     ] {
         let o = trainer(&["rollout", "--steps", "1", "--set", set]);

@@ -277,3 +277,83 @@ fn rudder_change_term_measures_the_change_since_the_previous_decision() {
     env.step(&leader_rudder(-0.5));
     assert!((terms_of(&env, 0)[term::RUDDER_CHANGE] + 0.25).abs() < 1e-6);
 }
+
+/// Distance and angle terms of vehicle `v` after one cruise step of `env` (`nveh` vehicles).
+fn formation_of(env: &BatchedEnv, v: usize) -> (f32, f32) {
+    let t = terms_of(env, v);
+    (t[term::DISTANCE], t[term::ANGLE])
+}
+
+#[test]
+fn formation_share_gives_a_leader_the_mean_of_its_followers_terms() {
+    // F1 5 m too far out on its bearing, F2 turned 20° off its slot: both off, differently.
+    let displace = |env: &mut BatchedEnv| {
+        let row = &mut env.rows_mut()[0];
+        let h = PI / 2.0;
+        let b1 = h + 150f32.to_radians();
+        row.veh[1][0] = 250.0 + 30.0 * b1.cos();
+        row.veh[1][1] = 250.0 + 30.0 * b1.sin();
+        let b2 = h - 130f32.to_radians();
+        row.veh[2][0] = 250.0 + 25.0 * b2.cos();
+        row.veh[2][1] = 250.0 + 25.0 * b2.sin();
+        env.refresh_obs();
+    };
+    let base = Config::default();
+    assert_eq!(base.reward.formation_share, 0.0, "off by default");
+    let mut env = posed(&base);
+    displace(&mut env);
+    env.step(&cruise(3));
+    assert_eq!(
+        formation_of(&env, 0),
+        (0.0, 0.0),
+        "no share: the paper's leader"
+    );
+    let (f1, f2) = (formation_of(&env, 1), formation_of(&env, 2));
+    assert!(
+        f1.0 < -0.15 && f2.1 < -0.3,
+        "followers off their slots: {f1:?} {f2:?}"
+    );
+
+    let mut cfg = Config::default();
+    cfg.reward.formation_share = 0.5;
+    let mut env = posed(&cfg);
+    displace(&mut env);
+    env.step(&cruise(3));
+    let l = formation_of(&env, 0);
+    let want = (0.25 * (f1.0 + f2.0), 0.25 * (f1.1 + f2.1));
+    assert!(
+        (l.0 - want.0).abs() < 1e-6 && (l.1 - want.1).abs() < 1e-6,
+        "{l:?} vs {want:?}"
+    );
+    // The followers' own terms do not change, and the reward weighs the shared terms.
+    assert_eq!((formation_of(&env, 1), formation_of(&env, 2)), (f1, f2));
+    let t = terms_of(&env, 0);
+    let w = cfg.reward.weights();
+    let sum: f32 = (0..NUM_TERMS).map(|k| w[k] * t[k]).sum();
+    assert!((env.output().reward[0] - sum).abs() < 1e-5);
+}
+
+#[test]
+fn formation_share_adds_to_a_follower_that_leads_followers() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/five_vehicles.toml");
+    let mut cfg = Config::from_file(std::path::Path::new(path)).unwrap();
+    let act = cruise(5);
+    let mut plain = BatchedEnv::new(&cfg, 1, 1).unwrap();
+    plain.step(&act);
+    cfg.reward.formation_share = 1.0;
+    let mut shared = BatchedEnv::new(&cfg, 1, 1).unwrap();
+    shared.step(&act);
+    // F1 (vehicle 1) leads F3 (vehicle 3): its own terms plus F3's; F3 leads no one.
+    let (own, f3) = (formation_of(&plain, 1), formation_of(&plain, 3));
+    let got = formation_of(&shared, 1);
+    assert!(f3.0 < 0.0 || f3.1 < 0.0, "F3 starts off its slot: {f3:?}");
+    assert!(
+        (got.0 - (own.0 + f3.0)).abs() < 1e-6 && (got.1 - (own.1 + f3.1)).abs() < 1e-6,
+        "{got:?} vs {own:?} + {f3:?}"
+    );
+    assert_eq!(formation_of(&shared, 3), f3);
+    let mean = |a: f32, b: f32| 0.5 * (a + b);
+    let (p1, p2) = (formation_of(&plain, 1), formation_of(&plain, 2));
+    let l = formation_of(&shared, 0);
+    assert!((l.0 - mean(p1.0, p2.0)).abs() < 1e-6 && (l.1 - mean(p1.1, p2.1)).abs() < 1e-6);
+}

@@ -21,7 +21,9 @@ use crate::error::InputError;
 use crate::sim::geometry::{
     MAX_SLOTS, SonarSlot, circumcircle, formation_geometry, relative_bearing, sense, wrap_pi,
 };
-use crate::sim::reward::{NUM_TERMS, avoid_penalty, rudder_change, term, total_reward};
+use crate::sim::reward::{
+    NUM_TERMS, avoid_penalty, formation_terms, rudder_change, term, total_reward,
+};
 use crate::sim::rng::{Key, Stream, normal, uniform_range, uniform01};
 use crate::sim::vehicle::{ActuatorLimits, Plant, VehicleState, rk4_step};
 
@@ -890,9 +892,43 @@ fn reward_terms(
         }
     } else {
         let par = &row.veh[p.parent[v]];
-        let (d, lam) = formation_geometry(par[0], par[1], par[2], s[0], s[1]);
-        terms[term::DISTANCE] = -((d - p.desired_dist[v]) / p.desired_dist[v]).abs();
-        terms[term::ANGLE] = -wrap_pi(lam - p.desired_angle[v]).abs();
+        let (td, ta) = formation_terms(
+            par[0],
+            par[1],
+            par[2],
+            s[0],
+            s[1],
+            p.desired_dist[v],
+            p.desired_angle[v],
+        );
+        terms[term::DISTANCE] = td;
+        terms[term::ANGLE] = ta;
+    }
+    // A share of the direct followers' formation terms (`reward.formation_share`, MODEL.md).
+    let share = cfg.reward.formation_share;
+    if share > 0.0 {
+        let (mut sd, mut sa, mut n) = (0.0f32, 0.0f32, 0u32);
+        for w in 1..p.nveh {
+            if p.parent[w] == v {
+                let q = &row.veh[w];
+                let (td, ta) = formation_terms(
+                    s[0],
+                    s[1],
+                    s[2],
+                    q[0],
+                    q[1],
+                    p.desired_dist[w],
+                    p.desired_angle[w],
+                );
+                sd += td;
+                sa += ta;
+                n += 1;
+            }
+        }
+        if n > 0 {
+            terms[term::DISTANCE] += share * (sd / n as f32);
+            terms[term::ANGLE] += share * (sa / n as f32);
+        }
     }
     // Obstacles in this vehicle's sonar range (eq. 12), or around the circumcircle (eq. 13).
     let mut oa = 0.0;

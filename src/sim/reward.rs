@@ -6,6 +6,7 @@
 //! carry the same names.
 
 pub use crate::config::{NUM_TERMS, RewardConfig, TERMS};
+use crate::sim::geometry::{formation_geometry, wrap_pi};
 
 /// Index of each term in [`TERMS`].
 #[allow(missing_docs)]
@@ -27,6 +28,22 @@ pub mod term {
 #[inline]
 pub fn rudder_change(delta: f32, delta_prev: f32, delta_max: f32) -> f32 {
     -(delta - delta_prev).abs() / (2.0 * delta_max)
+}
+
+/// Eqs 17 and 18 of a follower at `(fx, fy)` against its leader's pose `(lx, ly, lψ)`:
+/// `(−|(d − d_des)/d_des|, −|wrap(λ − λ_des)|)`. Twin: `formation_terms`.
+#[inline]
+pub fn formation_terms(
+    lx: f32,
+    ly: f32,
+    lpsi: f32,
+    fx: f32,
+    fy: f32,
+    d_des: f32,
+    a_des: f32,
+) -> (f32, f32) {
+    let (d, lam) = formation_geometry(lx, ly, lpsi, fx, fy);
+    (-((d - d_des) / d_des).abs(), -wrap_pi(lam - a_des).abs())
 }
 
 /// Penalty of eqs 12–14: 0 beyond `d_avoid`, `−|d_avoid − d|` inside. Twin: `avoid_penalty`.

@@ -133,6 +133,11 @@ fn rudder_change(delta: f32, delta_prev: f32, delta_max: f32) -> f32 {
     return -abs(delta - delta_prev) / (2.0 * delta_max);
 }
 
+fn formation_terms(lx: f32, ly: f32, lpsi: f32, fx: f32, fy: f32, d_des: f32, a_des: f32) -> vec2<f32> {
+    let g = formation_geometry(lx, ly, lpsi, fx, fy);
+    return vec2<f32>(-abs((g.x - d_des) / d_des), -abs(wrap_pi(g.y - a_des)));
+}
+
 fn avoid_penalty(d: f32, d_avoid: f32) -> f32 {
     if (d > d_avoid) {
         return 0.0;

@@ -363,9 +363,28 @@ fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
         }
     } else {
         let par = veh[params.parent[v]];
-        let g = formation_geometry(par.s[0], par.s[1], par.s[2], s.s[0], s.s[1]);
-        terms[T_DISTANCE] = -abs((g.x - params.desired_dist[v]) / params.desired_dist[v]);
-        terms[T_ANGLE] = -abs(wrap_pi(g.y - params.desired_angle[v]));
+        let f = formation_terms(par.s[0], par.s[1], par.s[2], s.s[0], s.s[1], params.desired_dist[v], params.desired_angle[v]);
+        terms[T_DISTANCE] = f.x;
+        terms[T_ANGLE] = f.y;
+    }
+    let share = params.formation_share;
+    if (share > 0.0) {
+        var sd = 0.0;
+        var sa = 0.0;
+        var n = 0u;
+        for (var w = 1u; w < params.nveh; w++) {
+            if (params.parent[w] == v) {
+                let q = veh[w];
+                let f = formation_terms(s.s[0], s.s[1], s.s[2], q.s[0], q.s[1], params.desired_dist[w], params.desired_angle[w]);
+                sd += f.x;
+                sa += f.y;
+                n += 1u;
+            }
+        }
+        if (n > 0u) {
+            terms[T_DISTANCE] += share * (sd / f32(n));
+            terms[T_ANGLE] += share * (sa / f32(n));
+        }
     }
     var oa = 0.0;
     if (params.approach == 1u) {

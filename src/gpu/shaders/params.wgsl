@@ -79,4 +79,5 @@ struct Params {
     cluster_gap_min: f32,
     cluster_gap_max: f32,
     cur_fraction: f32,
+    formation_share: f32,
 }
