@@ -14,6 +14,7 @@ From 60 s after the start (`eval::FORM_UP_S`) to the end it reports, pooled over
   its slots.
 
 Usage: scripts/formation_diagnosis.py [--trainer BIN] POLICY...   (prints one JSON object)
+A policy the trainer cannot evaluate is one error line naming it, exit code 2.
 """
 import argparse
 import csv
@@ -21,6 +22,7 @@ import json
 import math
 import os
 import subprocess
+import sys
 import tempfile
 
 SCENARIOS = ["free_q1", "free_q2", "free_q3", "free_q4"]
@@ -28,12 +30,21 @@ FORM_UP_S = 60.0
 WINDOW_S = 20.0
 
 
+def fail(msg):
+    """Bad input: one line on stderr, exit code 2."""
+    print(f"error: formation_diagnosis: {msg}", file=sys.stderr)
+    sys.exit(2)
+
+
 def trace(trainer, policy, scenario, out):
-    subprocess.run(
-        [trainer, "eval", "--policy", policy, "--scenario", scenario, "--plots", out],
-        check=True,
-        stdout=subprocess.DEVNULL,
-    )
+    cmd = [trainer, "eval", "--policy", policy, "--scenario", scenario, "--plots", out]
+    try:
+        r = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    except OSError as e:
+        fail(f"cannot run the trainer `{trainer}` (--trainer or SHOAL_TRAINER): {e.strerror}")
+    if r.returncode != 0:
+        why = (r.stderr.strip().splitlines() or [f"exit code {r.returncode}"])[-1]
+        fail(f"policy {policy}: {why}")
     with open(os.path.join(out, f"{scenario}_learned_trace.csv")) as f:
         return [r for r in csv.DictReader(f) if float(r["t"]) >= FORM_UP_S]
 

@@ -455,7 +455,10 @@ fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
         ("env.max_steps=0", "[1, 10000000]"),
         ("env.max_steps=many", "env.max_steps"),
         ("train.td3.hidden=[1, 2, 3]", "invalid length 3"),
-        ("reward.formation_share=-0.5", "`reward.formation_share`: must be in [0, 10]"),
+        (
+            "reward.formation_share=-0.5",
+            "`reward.formation_share`: must be in [0, 10]",
+        ),
         ("max_steps", "key.path=value"),
     ] {
         let o = trainer(&["rollout", "--steps", "1", "--set", set]);
@@ -512,4 +515,58 @@ fn several_policies_must_share_a_task_and_animate_needs_a_writable_folder() {
         ]),
         &["a_file"],
     );
+}
+
+/// Runs `scripts/formation_diagnosis.py` with the binary under test; `None` (said on stderr)
+/// where the machine has no `python3`.
+fn formation_diagnosis(policy: &str) -> Option<std::process::Output> {
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scripts/formation_diagnosis.py"
+    );
+    match std::process::Command::new("python3")
+        .arg(script)
+        .args(["--trainer", env!("CARGO_BIN_EXE_trainer"), policy])
+        .output()
+    {
+        Ok(o) => Some(o),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            eprintln!("SKIPPED: no python3 on this machine for {script}");
+            None
+        }
+        Err(e) => panic!("run python3: {e}"),
+    }
+}
+
+#[test]
+fn formation_diagnosis_pools_the_same_angle_error_as_eval_and_names_a_bad_policy() {
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/policies/approach1");
+    let Some(o) = formation_diagnosis(shipped) else {
+        return;
+    };
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let p = &d["policies"][0];
+    let eval = trainer(&[
+        "eval",
+        "--policy",
+        shipped,
+        "--scenario",
+        "obstacle_free",
+        "--json",
+    ]);
+    assert!(eval.status.success(), "{}", stderr(&eval));
+    let e: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
+    let want = e["formation_angle_rmse_deg"].as_f64().unwrap();
+    let got = p["follower_angle_rms_deg"].as_f64().unwrap();
+    assert!(
+        (got - want).abs() < 1e-3,
+        "script {got} against eval {want}"
+    );
+    for k in ["leader_weave_deg", "follower_bias_deg"] {
+        let x = p[k].as_f64().unwrap();
+        assert!(x.is_finite() && x >= 0.0, "{k} = {x}");
+    }
+    let o = formation_diagnosis("/nonexistent/policy").unwrap();
+    assert_input_error(&o, &["formation_diagnosis", "/nonexistent/policy"]);
 }

@@ -278,7 +278,7 @@ fn rudder_change_term_measures_the_change_since_the_previous_decision() {
     assert!((terms_of(&env, 0)[term::RUDDER_CHANGE] + 0.25).abs() < 1e-6);
 }
 
-/// Distance and angle terms of vehicle `v` after one cruise step of `env` (`nveh` vehicles).
+/// Distance and angle terms of vehicle `v` in `env`'s last step.
 fn formation_of(env: &BatchedEnv, v: usize) -> (f32, f32) {
     let t = terms_of(env, v);
     (t[term::DISTANCE], t[term::ANGLE])
