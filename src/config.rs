@@ -104,6 +104,12 @@ pub struct RewardConfig {
     /// (the leader's are otherwise 0). Not in the paper: eq. 16 leaves the leader's course, which
     /// sets the followers' bearing errors, free of the formation (MODEL.md) (default: 0.0)
     pub formation_share: f32,
+    /// The safety margin of the AUV–AUV term alone (eq. 14), m: its radius becomes
+    /// `2 (r_A + d_safe_auv)`, the obstacles' terms keep `d_safe`. Not in the paper, which has one
+    /// `d_safe` for both: a shorter AUV–AUV radius with a heavier `w_collision_avoid` pushes apart
+    /// only vehicles about to touch, not a formation closing up (MODEL.md) (default: `d_safe`)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub d_safe_auv: Option<f32>,
 }
 
 impl Default for RewardConfig {
@@ -122,11 +128,17 @@ impl Default for RewardConfig {
             w_speed: 0.5,
             w_rudder_change: 0.0,
             formation_share: 0.0,
+            d_safe_auv: None,
         }
     }
 }
 
 impl RewardConfig {
+    /// The AUV–AUV term's safety margin: `d_safe_auv`, else `d_safe`.
+    pub fn auv_margin(&self) -> f32 {
+        self.d_safe_auv.unwrap_or(self.d_safe)
+    }
+
     /// The weights in [`TERMS`] order.
     pub fn weights(&self) -> [f32; NUM_TERMS] {
         [
@@ -817,6 +829,7 @@ impl Config {
         // Every key, the optional ones (absent by default) included.
         let mut example = Config::default();
         example.obstacles.count_min = Some(0);
+        example.reward.d_safe_auv = Some(0.0);
         example.extended_parts = Some(vec![ObsPart::OwnRates]);
         let schema = match toml::Value::try_from(example).expect("default config serialises") {
             toml::Value::Table(t) => t,
@@ -991,6 +1004,9 @@ impl Config {
             range(&format!("reward.w_{name}"), w as f64, 0.0, 1e6)?;
         }
         range("reward.d_safe", r.d_safe as f64, 0.0, 100.0)?;
+        if let Some(m) = r.d_safe_auv {
+            range("reward.d_safe_auv", m as f64, 0.0, 100.0)?;
+        }
         range(
             "reward.formation_share",
             r.formation_share as f64,

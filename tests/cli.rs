@@ -459,6 +459,11 @@ fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
             "reward.formation_share=-0.5",
             "`reward.formation_share`: must be in [0, 10]",
         ),
+        (
+            "reward.d_safe_auv=-1",
+            "`reward.d_safe_auv`: must be in [0, 100]",
+        ),
+        ("reward.d_safe_auv=near", "reward.d_safe_auv"),
         ("max_steps", "key.path=value"),
     ] {
         let o = trainer(&["rollout", "--steps", "1", "--set", set]);

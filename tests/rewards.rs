@@ -183,6 +183,45 @@ fn auvs_inside_the_safety_distance_are_penalised_and_collisions_fail() {
 }
 
 #[test]
+fn a_shorter_auv_margin_shrinks_only_the_auv_term() {
+    // F2 `gap` m to the right of F1, both on the same course, under a config.
+    let step_with = |cfg: &Config, gap: f32| {
+        let mut env = posed(cfg);
+        let f1 = env.rows()[0].veh[1];
+        env.rows_mut()[0].veh[2] = [f1[0] + gap, f1[1], f1[2], 1.5, 0.0, 0.0];
+        env.refresh_obs();
+        env.step(&cruise(3));
+        (terms_of(&env, 0), terms_of(&env, 1), terms_of(&env, 2))
+    };
+    let base = Config::default();
+    assert_eq!(base.reward.d_safe_auv, None, "d_safe by default");
+    assert_eq!(base.reward.auv_margin(), base.reward.d_safe);
+    let mut cfg = Config::default();
+    cfg.reward.d_safe_auv = Some(2.0);
+    // Radius 2·(0.5 + 2) = 5 m: 6 m apart is now outside it (11 m by default: −5 each) ...
+    let (l0, a0, _) = step_with(&base, 6.0);
+    let (l, a, b) = step_with(&cfg, 6.0);
+    assert!((a0[term::COLLISION_AVOID] + 5.0).abs() < TOL);
+    assert_eq!(
+        (a[term::COLLISION_AVOID], b[term::COLLISION_AVOID]),
+        (0.0, 0.0)
+    );
+    // ... 4 m apart is inside: −(5 − 4) = −1 each.
+    let (_, a, b) = step_with(&cfg, 4.0);
+    assert!(
+        (a[term::COLLISION_AVOID] + 1.0).abs() < TOL
+            && (b[term::COLLISION_AVOID] + 1.0).abs() < TOL,
+        "{} {}",
+        a[term::COLLISION_AVOID],
+        b[term::COLLISION_AVOID]
+    );
+    // The obstacles' margin stays d_safe: the leader's obstacle term (18 m from a 14 m obstacle,
+    // inside 0.5 + 5 + 14 = 19.5 m) is the same under both configs.
+    assert!(l0[term::OBSTACLE] < -1.0);
+    assert_eq!(l[term::OBSTACLE], l0[term::OBSTACLE]);
+}
+
+#[test]
 fn collinear_formation_gives_finite_rewards_and_observations() {
     let mut cfg = Config::default();
     cfg.approach = shoal::config::Approach::LeaderSenses;

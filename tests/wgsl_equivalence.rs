@@ -232,9 +232,10 @@ fn config(approach: u8, observation: ObservationKind) -> Config {
     cfg.delay.enabled = true;
     cfg.nav_error.enabled = true;
     // Every reward term weighs in, the rudder-change term and the formation share (default 0)
-    // included.
+    // included, and the AUV–AUV term has its own margin (3 m against the obstacles' 5).
     cfg.reward.w_rudder_change = 0.1;
     cfg.reward.formation_share = 0.5;
+    cfg.reward.d_safe_auv = Some(3.0);
     // Short episodes, so the 200 decisions cross many resets.
     cfg.env.max_steps = 60;
     // The training distribution's variety: current in half the episodes, 2-6 obstacles of 8-20 m,

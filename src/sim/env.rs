@@ -881,6 +881,7 @@ fn reward_terms(
     let cfg = &p.cfg;
     let e = &cfg.env;
     let d_safe = cfg.reward.d_safe;
+    let d_safe_auv = cfg.reward.auv_margin();
     let s = &row.veh[v];
     if v == 0 {
         let los = (row.target[1] - s[1]).atan2(row.target[0] - s[0]);
@@ -963,7 +964,7 @@ fn reward_terms(
         if w != v {
             let q = &row.veh[w];
             let d = ((q[0] - s[0]) * (q[0] - s[0]) + (q[1] - s[1]) * (q[1] - s[1])).sqrt();
-            ca += avoid_penalty(d, 2.0 * (e.shell_radius + d_safe));
+            ca += avoid_penalty(d, 2.0 * (e.shell_radius + d_safe_auv));
         }
     }
     terms[term::COLLISION_AVOID] = ca;

@@ -416,7 +416,7 @@ fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
         if (w != v) {
             let q = veh[w];
             let d = sqrt((q.s[0] - s.s[0]) * (q.s[0] - s.s[0]) + (q.s[1] - s.s[1]) * (q.s[1] - s.s[1]));
-            ca += avoid_penalty(d, 2.0 * (params.shell + d_safe));
+            ca += avoid_penalty(d, 2.0 * (params.shell + params.d_safe_auv));
         }
     }
     terms[T_COLLISION_AVOID] = ca;

@@ -80,4 +80,5 @@ struct Params {
     cluster_gap_max: f32,
     cur_fraction: f32,
     formation_share: f32,
+    d_safe_auv: f32,
 }
