@@ -23,6 +23,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use burn::tensor::{Device, Tensor, TensorData};
+use rayon::prelude::*;
 
 use crate::config::{Config, role_of};
 use crate::error::InputError;
@@ -446,8 +447,8 @@ impl<'a> Session<'a> {
     }
 
     /// `train.updates_per_step` updates of every agent. The three agents are independent: on the
-    /// CPU path their updates overlap on the cores (one thread each); on a wgpu device they are
-    /// queued in turn.
+    /// CPU path their updates overlap on the cores (tasks of rayon's global pool); on a wgpu
+    /// device they are queued in turn.
     fn update(&mut self, step: u64) -> Result<(), InputError> {
         self.measure_obs_norm();
         let batch = self.cfg.train.td3.batch_size;
@@ -463,14 +464,11 @@ impl<'a> Session<'a> {
             };
             let pairs = self.agents.iter_mut().zip(&self.replays);
             let stats: Vec<Option<UpdateStats>> = if parallel {
-                std::thread::scope(|sc| {
-                    let handles: Vec<_> =
-                        pairs.map(|(a, rp)| sc.spawn(move || one(a, rp))).collect();
-                    handles
-                        .into_iter()
-                        .map(|h| h.join().expect("learner thread"))
-                        .collect()
-                })
+                // As tasks of rayon's global pool, where each update's own halves run too: one
+                // thread per core for all of it (three more threads per update oversubscribed
+                // the cores; BENCHMARKS.md, "Training throughput").
+                let mut work: Vec<_> = pairs.collect();
+                work.par_iter_mut().map(|(a, rp)| one(a, rp)).collect()
             } else {
                 pairs.map(|(a, rp)| one(a, rp)).collect()
             };

@@ -404,7 +404,8 @@ impl Critic {
                             if v > best.1 { (i, v) } else { best }
                         });
                 let lse = top - p[top_i].ln();
-                let ce: f32 = q.iter().zip(m).map(|(q, m)| -m * (q - lse)).sum();
+                // −Σ m (q − lse) = lse·Σ m − Σ m q, with Σ m = 1 (the projection keeps the mass).
+                let ce = lse * dist::sum(m) - dist::dot(m, q);
                 se += ce as f64;
                 sq += dist::expected(p, z) as f64;
                 // d/dq of ½·mean cross-entropy = ½ (softmax − m) / rows (Σ m = 1).

@@ -66,7 +66,8 @@ impl Support {
         for (zj, pj) in z.iter().zip(p) {
             let t = (r + d * zj).clamp(self.v_min, self.v_max);
             // Only the two atoms within Δz of t get a positive weight.
-            let b = ((t - self.v_min) / dz).floor() as isize;
+            // t ≥ v_min, so truncation is the floor (and needs no `floorf` call).
+            let b = ((t - self.v_min) / dz) as isize;
             for i in [b, b + 1] {
                 if i < 0 || i as usize >= self.atoms {
                     continue;
@@ -97,18 +98,103 @@ impl Support {
 pub fn softmax_rows(x: &mut [f32], atoms: usize) {
     for row in x.chunks_exact_mut(atoms) {
         let m = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        let mut s = 0.0;
-        for v in row.iter_mut() {
-            *v = (*v - m).exp();
-            s += *v;
-        }
+        row.iter_mut().for_each(|v| *v = exp(*v - m));
+        let s = sum(row);
         row.iter_mut().for_each(|v| *v /= s);
     }
 }
 
 /// Host: `Σ p_i z_i` of one row.
 pub fn expected(p: &[f32], z: &[f32]) -> f32 {
-    p.iter().zip(z).map(|(p, z)| p * z).sum()
+    dot(p, z)
+}
+
+/// Lanes of the partial sums in [`sum`] and [`dot`].
+const LANES: usize = 8;
+
+/// `Σ x_i` as eight interleaved partial sums, added pairwise at the end: the compiler vectorises
+/// this, while one running sum it may not reorder (IEEE addition is not associative).
+pub fn sum(x: &[f32]) -> f32 {
+    let mut acc = [0.0f32; LANES];
+    let chunks = x.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, v) in acc.iter_mut().zip(c) {
+            *a += v;
+        }
+    }
+    fold_lanes(acc) + rest.iter().sum::<f32>()
+}
+
+/// `Σ x_i y_i` over the shorter of the two, in the lanes of [`sum`].
+pub fn dot(x: &[f32], y: &[f32]) -> f32 {
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut acc = [0.0f32; LANES];
+    let (cx, cy) = (x.chunks_exact(LANES), y.chunks_exact(LANES));
+    let tail: f32 = cx
+        .remainder()
+        .iter()
+        .zip(cy.remainder())
+        .map(|(a, b)| a * b)
+        .sum();
+    for (a, b) in cx.zip(cy) {
+        for i in 0..LANES {
+            acc[i] += a[i] * b[i];
+        }
+    }
+    fold_lanes(acc) + tail
+}
+
+fn fold_lanes(a: [f32; LANES]) -> f32 {
+    ((a[0] + a[4]) + (a[1] + a[5])) + ((a[2] + a[6]) + (a[3] + a[7]))
+}
+
+/// `e^x` for the softmaxes (their arguments are ≤ 0), without a call into libm, so that the loops
+/// over a row's atoms vectorise (the calls were 12 % of a C51 training's time, BENCHMARKS.md):
+/// `e^x = 2^n · e^f` with `n` the integer nearest `x / ln 2` and `|f| ≤ ln 2 / 2`, `e^f` by its
+/// Taylor polynomial of degree 7 (truncation below 1e-8 of the value). Within a few units in the
+/// last place of `f32::exp` down to −87 (tested); below that (under the smallest normal float) 0,
+/// above 88 infinity; NaN stays NaN.
+#[inline(always)]
+pub fn exp(x: f32) -> f32 {
+    const LO: f32 = -87.0;
+    const HI: f32 = 88.0;
+    // ln 2 as a 9-bit head (n · head is exact for |n| ≤ 127) and the rest.
+    const LN2_HEAD: f32 = 0.693_359_375;
+    const LN2_TAIL: f32 = -2.121_944_4e-4;
+    // Adding 1.5 · 2^23 rounds a float of magnitude < 2^22 to an integer (and subtracting it again).
+    const ROUND: f32 = 12_582_912.0;
+    let c = x.clamp(LO, HI);
+    let t = c * std::f32::consts::LOG2_E + ROUND;
+    let n = t - ROUND;
+    let f = (c - n * LN2_HEAD) - n * LN2_TAIL;
+    // 1/k! for k = 6 … 0, after 1/7! (Horner's scheme).
+    const C: [f32; 7] = [
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ];
+    let mut p = 1.0 / 5040.0;
+    for c in C {
+        p = p * f + c;
+    }
+    // t's last mantissa bits hold n (t − 1.5 · 2^23 = n exactly): 2^n from its bits, no
+    // float-to-integer conversion (which would not vectorise).
+    let k = t.to_bits().wrapping_sub(ROUND.to_bits());
+    let two_n = f32::from_bits(k.wrapping_add(127) << 23);
+    let y = p * two_n;
+    if x < LO {
+        0.0
+    } else if x > HI {
+        f32::INFINITY
+    } else {
+        y
+    }
 }
 
 #[cfg(test)]
@@ -128,6 +214,57 @@ mod tests {
         let mut p: Vec<f32> = (0..s.atoms).map(|i| ((i * 7 % 5) as f32) * 0.6).collect();
         softmax_rows(&mut p, s.atoms);
         p
+    }
+
+    #[test]
+    fn exp_agrees_with_the_standard_library_to_a_few_ulp() {
+        let mut worst = 0.0f64;
+        for i in 0..=200_000 {
+            let x = -87.0 + 88.0 * i as f32 / 200_000.0; // −87 … 1
+            let (a, b) = (exp(x) as f64, x.exp() as f64);
+            worst = worst.max((a - b).abs() / b);
+        }
+        // f32's unit in the last place is 6e-8 of the value at most; four of them.
+        assert!(worst < 2.4e-7, "largest relative error {worst:e}");
+        assert_eq!(exp(0.0), 1.0);
+        assert_eq!(exp(-100.0), 0.0);
+        assert_eq!(exp(f32::NEG_INFINITY), 0.0);
+        assert_eq!(exp(100.0), f32::INFINITY);
+        assert!(exp(f32::NAN).is_nan());
+    }
+
+    #[test]
+    fn lane_sums_equal_plain_sums() {
+        let x: Vec<f32> = (0..101)
+            .map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.125)
+            .collect();
+        let y: Vec<f32> = (0..101).map(|i| (i as f32) * 0.5 - 20.0).collect();
+        let plain: f64 = x.iter().map(|v| *v as f64).sum();
+        assert!(
+            (sum(&x) as f64 - plain).abs() < 1e-5,
+            "{} against {plain}",
+            sum(&x)
+        );
+        let plain: f64 = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (*a as f64) * (*b as f64))
+            .sum();
+        assert!(
+            (dot(&x, &y) as f64 - plain).abs() < 1e-4,
+            "{} against {plain}",
+            dot(&x, &y)
+        );
+        assert_eq!(sum(&[]), 0.0);
+        assert_eq!(dot(&[2.0, 3.0], &[4.0]), 8.0);
+        let mut p = x.clone();
+        softmax_rows(&mut p, 101);
+        assert!((sum(&p) - 1.0).abs() < 1e-6);
+        let m = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let s: f32 = x.iter().map(|v| (v - m).exp()).sum();
+        for (pi, xi) in p.iter().zip(&x) {
+            assert!((pi - (xi - m).exp() / s).abs() < 1e-7);
+        }
     }
 
     #[test]
