@@ -9,6 +9,7 @@
 use std::time::Instant;
 
 use burn::tensor::{Tensor, TensorData};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::config::Config;
@@ -152,7 +153,7 @@ pub struct LearnerRow {
     pub device: String,
     /// Mini-batch size.
     pub batch: usize,
-    /// Learners updating at once, one thread each.
+    /// Learners updating at once (tasks of rayon's pool).
     pub agents: usize,
     /// Updates done, all agents together.
     pub updates: u32,
@@ -162,8 +163,8 @@ pub struct LearnerRow {
 
 /// Learner throughput: TD3 updates per second (400/300 networks of the config, observation 9,
 /// action 2 — a follower of approach 1) at `batch`, on `device`, with `agents` learners updating
-/// at once, one thread each, as `trainer train` runs the three roles on the CPU path (`agents =
-/// 1`: one learner alone), each running `engine` (on the CPU device `Burn` is the comparison for
+/// at once, one update each per round as tasks of rayon's global pool, as `trainer train` runs
+/// the three roles on the CPU path (`agents = 1`: one learner alone), each running `engine` (on the CPU device `Burn` is the comparison for
 /// the hand-written update, [`crate::learn::td3::cpu`]). Every update reads its losses back, so
 /// each one is synchronised. The rate counts the updates of all agents (its inverse, the wall
 /// time per update, is what three learners cost per update when they share the cores).
@@ -204,28 +205,15 @@ pub fn learner(
         l.update(&b);
     }
     let start = Instant::now();
-    let counts: Vec<u32> = std::thread::scope(|sc| {
-        let handles: Vec<_> = learners
-            .iter_mut()
-            .map(|agent| {
-                let b = &b;
-                sc.spawn(move || {
-                    let mut updates = 0u32;
-                    while start.elapsed().as_secs_f64() < min_secs || updates < 5 {
-                        agent.update(b);
-                        updates += 1;
-                    }
-                    updates
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().expect("learner thread"))
-            .collect()
-    });
+    let mut rounds = 0u32;
+    while start.elapsed().as_secs_f64() < min_secs || rounds < 5 {
+        learners.par_iter_mut().for_each(|agent| {
+            agent.update(&b);
+        });
+        rounds += 1;
+    }
     let secs = start.elapsed().as_secs_f64();
-    let updates: u32 = counts.iter().sum();
+    let updates = rounds * agents as u32;
     LearnerRow {
         learner: match engine {
             LearnerEngine::Cpu => "shoal CPU learner".into(),

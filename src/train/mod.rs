@@ -453,10 +453,9 @@ impl<'a> Session<'a> {
         self.measure_obs_norm();
         let batch = self.cfg.train.td3.batch_size;
         let parallel = matches!(self.env, VecEnv::Cpu(_));
-        let flush = self.cfg.train.flush_subnormals;
+        // `run` set the subnormal mode on this thread and on rayon's pool, where the updates run.
         for _ in 0..self.cfg.train.updates_per_step {
             let one = |agent: &mut Td3, replay: &Replay| -> Option<UpdateStats> {
-                crate::learn::subnormal::set_this_thread(flush);
                 (!replay.is_empty()).then(|| {
                     let b = replay.sample(batch, agent.key());
                     agent.update(&b)

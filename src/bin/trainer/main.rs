@@ -608,7 +608,7 @@ fn bench(
     if learner {
         let flex = burn::tensor::Device::flex();
         for batch in [256, 4096] {
-            // One learner alone, then the three roles at once (one thread each), as training runs
+            // One learner alone, then the three roles at once (rayon tasks), as training runs
             // them on the CPU path; a wgpu device queues the agents in turn, so it gets one row.
             for engine in [LearnerEngine::Cpu, LearnerEngine::Burn] {
                 for agents in [1, 3] {

@@ -404,7 +404,7 @@ impl Critic {
                             if v > best.1 { (i, v) } else { best }
                         });
                 let lse = top - p[top_i].ln();
-                // −Σ m (q − lse) = lse·Σ m − Σ m q, with Σ m = 1 (the projection keeps the mass).
+                // −Σ m (q − lse) = lse·Σ m − Σ m q.
                 let ce = lse * dist::sum(m) - dist::dot(m, q);
                 se += ce as f64;
                 sq += dist::expected(p, z) as f64;

@@ -139,8 +139,8 @@ pub fn dot(x: &[f32], y: &[f32]) -> f32 {
         .map(|(a, b)| a * b)
         .sum();
     for (a, b) in cx.zip(cy) {
-        for i in 0..LANES {
-            acc[i] += a[i] * b[i];
+        for ((s, a), b) in acc.iter_mut().zip(a).zip(b) {
+            *s += a * b;
         }
     }
     fold_lanes(acc) + tail
