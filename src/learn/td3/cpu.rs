@@ -127,11 +127,23 @@ fn resize(v: &mut Vec<f32>, n: usize) {
     v.resize(n, 0.0);
 }
 
-/// Rows of `c` (`rows × bias.len()`) set to `bias`.
-fn fill_rows(c: &mut [f32], bias: &[f32], rows: usize) {
-    let n = bias.len();
-    for r in 0..rows {
-        c[r * n..(r + 1) * n].copy_from_slice(bias);
+/// `bias` added to each row of `c` (`rows × bias.len()`).
+fn add_rows(c: &mut [f32], bias: &[f32], rows: usize) {
+    for row in c[..rows * bias.len()].chunks_exact_mut(bias.len()) {
+        for (v, b) in row.iter_mut().zip(bias) {
+            *v += b;
+        }
+    }
+}
+
+/// `ReLU(z + b)` on each row of `c` in one pass, after a product that overwrote `c` (no bias
+/// copied into each row before an accumulating product, no separate ReLU pass). `z + b` rounds
+/// as an accumulating product's final `b + z` does.
+fn add_rows_relu(c: &mut [f32], bias: &[f32], rows: usize) {
+    for row in c[..rows * bias.len()].chunks_exact_mut(bias.len()) {
+        for (v, b) in row.iter_mut().zip(bias) {
+            *v = (*v + b).max(0.0);
+        }
     }
 }
 
@@ -189,20 +201,24 @@ fn forward(net: &Net, x: &[f32], rows: usize, c: &mut Cache) {
     resize(&mut c.h1, rows * h1);
     resize(&mut c.h2, rows * h2);
     resize(&mut c.out, rows * o);
-    fill_rows(&mut c.h1, &p[1], rows);
-    matmul(&mut c.h1, x, &p[0], (rows, i, h1), false, false, true);
+    matmul(&mut c.h1, x, &p[0], (rows, i, h1), false, false, false);
     if net.norm {
+        add_rows(&mut c.h1, &p[1], rows);
         layer_norm(&mut c.h1, rows, &mut c.n1, &mut c.inv1);
+        relu_inplace(&mut c.h1);
+    } else {
+        add_rows_relu(&mut c.h1, &p[1], rows);
     }
-    relu_inplace(&mut c.h1);
-    fill_rows(&mut c.h2, &p[3], rows);
-    matmul(&mut c.h2, &c.h1, &p[2], (rows, h1, h2), false, false, true);
+    matmul(&mut c.h2, &c.h1, &p[2], (rows, h1, h2), false, false, false);
     if net.norm {
+        add_rows(&mut c.h2, &p[3], rows);
         layer_norm(&mut c.h2, rows, &mut c.n2, &mut c.inv2);
+        relu_inplace(&mut c.h2);
+    } else {
+        add_rows_relu(&mut c.h2, &p[3], rows);
     }
-    relu_inplace(&mut c.h2);
-    fill_rows(&mut c.out, &p[5], rows);
-    matmul(&mut c.out, &c.h2, &p[4], (rows, h2, o), false, false, true);
+    matmul(&mut c.out, &c.h2, &p[4], (rows, h2, o), false, false, false);
+    add_rows(&mut c.out, &p[5], rows);
 }
 
 /// Column sums of `d` (`rows × n`) into `g`.
