@@ -3,13 +3,14 @@
 # learned vs baseline, both approaches, nominal / current / delay + navigation error, over N random
 # episodes each (default 1000), plus the paper's scenario registry with figures and the stress
 # registry (scenarios/stress.toml).
-#   bash scripts/results.sh [EPISODES]
+#   [SHOAL_TRAINER=BIN] bash scripts/results.sh [EPISODES]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 N=${1:-1000}
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/shoal-target}
-cargo build --release --quiet
-T=$CARGO_TARGET_DIR/release/trainer
+# SHOAL_TRAINER: a trainer binary to use instead of building this tree (a frozen one, as
+# scripts/main_job_results.sh takes it).
+if [ -n "${SHOAL_TRAINER:-}" ]; then T=$SHOAL_TRAINER; else cargo build --release --quiet; T=$CARGO_TARGET_DIR/release/trainer; fi
 OUT=docs/results
 mkdir -p "$OUT" docs/figures
 for a in 1 2; do
