@@ -10,7 +10,13 @@ N=${1:-1000}
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/shoal-target}
 # SHOAL_TRAINER: a trainer binary to use instead of building this tree (a frozen one, as
 # scripts/main_job_results.sh takes it).
-if [ -n "${SHOAL_TRAINER:-}" ]; then T=$SHOAL_TRAINER; else cargo build --release --quiet; T=$CARGO_TARGET_DIR/release/trainer; fi
+if [ -n "${SHOAL_TRAINER:-}" ]; then
+  T=$SHOAL_TRAINER
+  [ -x "$T" ] || { echo "error: results.sh: SHOAL_TRAINER=$T is not an executable file" >&2; exit 2; }
+else
+  cargo build --release --quiet
+  T=$CARGO_TARGET_DIR/release/trainer
+fi
 OUT=docs/results
 mkdir -p "$OUT" docs/figures
 for a in 1 2; do
