@@ -13,15 +13,26 @@
 # 2026-12-16; docs/results/main_cpu_standard: the standard-distribution recipe before it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Bad input is one error line and exit code 2, found before anything is copied or written.
+fail() { echo "error: main_job_results.sh: $*" >&2; exit 2; }
 runs=()
 if [ "${1:-}" = --runs ]; then
+  [ $# -ge 3 ] || fail "--runs needs a NAME and at least one run directory"
   NAME=$2; shift 2; runs=("$@"); STORE=
 else
   STORE=${1:-runs/sweeps/main_cpu_seeds}
   NAME=${2:-main_cpu}
+  [ -d "$STORE/trials" ] || fail "$STORE/trials: no sweep store there (or give --runs NAME RUN...)"
 fi
+case $NAME in ''|*/*|.|..) fail "NAME \`$NAME\` must be a plain folder name" ;; esac
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/shoal-target}
 T=${SHOAL_TRAINER:-$CARGO_TARGET_DIR/release/trainer}
+{ [ -f "$T" ] && [ -x "$T" ]; } || fail "trainer $T is not an executable file (cargo build --release, or SHOAL_TRAINER=BIN)"
+for run in "${runs[@]}"; do
+  for f in config.toml checkpoints/best; do
+    [ -f "$run/$f" ] || fail "$run/$f: not a run directory of \`trainer train\`"
+  done
+done
 OUT=docs/results/$NAME
 FIG=docs/figures/$NAME
 mkdir -p "$OUT" "$FIG"

@@ -12,7 +12,7 @@ export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/shoal-target}
 # scripts/main_job_results.sh takes it).
 if [ -n "${SHOAL_TRAINER:-}" ]; then
   T=$SHOAL_TRAINER
-  [ -x "$T" ] || { echo "error: results.sh: SHOAL_TRAINER=$T is not an executable file" >&2; exit 2; }
+  { [ -f "$T" ] && [ -x "$T" ]; } || { echo "error: results.sh: SHOAL_TRAINER=$T is not an executable file" >&2; exit 2; }
 else
   cargo build --release --quiet
   T=$CARGO_TARGET_DIR/release/trainer

@@ -575,3 +575,119 @@ fn formation_diagnosis_pools_the_same_angle_error_as_eval_and_names_a_bad_policy
     let o = formation_diagnosis("/nonexistent/policy").unwrap();
     assert_input_error(&o, &["formation_diagnosis", "/nonexistent/policy"]);
 }
+
+/// Runs a copy of `scripts/NAME` from `root/scripts/` (so that it works in `root`, not in this
+/// checkout) with `env` set; `None` (said on stderr) where the machine has no `bash`.
+fn script_in(
+    root: &Path,
+    name: &str,
+    args: &[&str],
+    env: &[(&str, &str)],
+) -> Option<std::process::Output> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scripts")
+        .join(name);
+    std::fs::create_dir_all(root.join("scripts")).unwrap();
+    let copy = root.join("scripts").join(name);
+    std::fs::copy(&src, &copy).unwrap();
+    let mut cmd = std::process::Command::new("bash");
+    cmd.arg(&copy).args(args);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    match cmd.output() {
+        Ok(o) => Some(o),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            eprintln!("SKIPPED: no bash on this machine for scripts/{name}");
+            None
+        }
+        Err(e) => panic!("run bash: {e}"),
+    }
+}
+
+#[test]
+fn evidence_scripts_reject_a_bad_trainer_or_run_before_writing_anything() {
+    let dir = TempDir::new("cli-scripts");
+    let root = dir.path();
+    // Evidence already there must survive a failed call.
+    let kept = root.join("docs/results/x/keep.txt");
+    std::fs::create_dir_all(kept.parent().unwrap()).unwrap();
+    std::fs::write(&kept, "old").unwrap();
+    let not_a_run = root.join("not_a_run");
+    std::fs::create_dir_all(&not_a_run).unwrap();
+    let folder = root.to_str().unwrap();
+    let bin = env!("CARGO_BIN_EXE_trainer");
+    let nr = not_a_run.to_str().unwrap();
+    let cases: Vec<(&str, Vec<&str>, Vec<(&str, &str)>, Vec<&str>)> = vec![
+        // A folder is not a trainer, though `test -x` alone would take it.
+        (
+            "results.sh",
+            vec!["5"],
+            vec![("SHOAL_TRAINER", folder)],
+            vec!["SHOAL_TRAINER", folder],
+        ),
+        (
+            "results.sh",
+            vec!["5"],
+            vec![("SHOAL_TRAINER", "/nonexistent/trainer")],
+            vec!["/nonexistent/trainer"],
+        ),
+        (
+            "main_job_results.sh",
+            vec!["--runs", "x"],
+            vec![("SHOAL_TRAINER", bin)],
+            vec!["--runs", "NAME"],
+        ),
+        (
+            "main_job_results.sh",
+            vec!["--runs", "a/b", nr],
+            vec![("SHOAL_TRAINER", bin)],
+            vec!["`a/b`"],
+        ),
+        (
+            "main_job_results.sh",
+            vec!["--runs", "x", nr],
+            vec![("SHOAL_TRAINER", folder)],
+            vec!["trainer", folder],
+        ),
+        (
+            "main_job_results.sh",
+            vec!["--runs", "x", nr],
+            vec![("SHOAL_TRAINER", bin)],
+            vec!["not_a_run/config.toml"],
+        ),
+        (
+            "main_job_results.sh",
+            vec!["no_store"],
+            vec![("SHOAL_TRAINER", bin)],
+            vec!["no_store/trials"],
+        ),
+    ];
+    for (name, args, env, must) in cases {
+        let Some(o) = script_in(root, name, &args, &env) else {
+            return;
+        };
+        assert_input_error(&o, &must);
+        assert_eq!(
+            std::fs::read_to_string(&kept).unwrap(),
+            "old",
+            "{name} {args:?}"
+        );
+        let entries: Vec<_> = std::fs::read_dir(root.join("docs/results"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(entries, ["x"], "{name} {args:?} wrote into docs/results");
+        assert!(
+            !root.join("docs/figures").exists(),
+            "{name} {args:?} made docs/figures"
+        );
+        assert!(
+            std::fs::read_dir(root.join("docs/results/x"))
+                .unwrap()
+                .count()
+                == 1,
+            "{name} {args:?} wrote into docs/results/x"
+        );
+    }
+}
