@@ -529,17 +529,27 @@ fn formation_diagnosis(policy: &str) -> Option<std::process::Output> {
         env!("CARGO_MANIFEST_DIR"),
         "/scripts/formation_diagnosis.py"
     );
-    match std::process::Command::new("python3")
-        .arg(script)
-        .args(["--trainer", env!("CARGO_BIN_EXE_trainer"), policy])
-        .output()
-    {
+    let mut cmd = std::process::Command::new("python3");
+    cmd.arg(script)
+        .args(["--trainer", env!("CARGO_BIN_EXE_trainer"), policy]);
+    output_unless_missing(cmd, script)
+}
+
+/// `cmd`'s output; `None` (said on stderr) where its program is not installed here.
+fn output_unless_missing(
+    mut cmd: std::process::Command,
+    what: &str,
+) -> Option<std::process::Output> {
+    match cmd.output() {
         Ok(o) => Some(o),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            eprintln!("SKIPPED: no python3 on this machine for {script}");
+            eprintln!(
+                "SKIPPED: no {:?} on this machine for {what}",
+                cmd.get_program()
+            );
             None
         }
-        Err(e) => panic!("run python3: {e}"),
+        Err(e) => panic!("run {:?}: {e}", cmd.get_program()),
     }
 }
 
@@ -595,14 +605,7 @@ fn script_in(
     for (k, v) in env {
         cmd.env(k, v);
     }
-    match cmd.output() {
-        Ok(o) => Some(o),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            eprintln!("SKIPPED: no bash on this machine for scripts/{name}");
-            None
-        }
-        Err(e) => panic!("run bash: {e}"),
-    }
+    output_unless_missing(cmd, name)
 }
 
 #[test]
