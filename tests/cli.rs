@@ -621,6 +621,9 @@ fn evidence_scripts_reject_a_bad_trainer_or_run_before_writing_anything() {
     let folder = root.to_str().unwrap();
     let bin = env!("CARGO_BIN_EXE_trainer");
     let nr = not_a_run.to_str().unwrap();
+    let empty = root.join("empty_run");
+    std::fs::create_dir_all(empty.join("checkpoints")).unwrap();
+    let empty_run = empty.to_str().unwrap();
     let cases: Vec<(&str, Vec<&str>, Vec<(&str, &str)>, Vec<&str>)> = vec![
         // A folder is not a trainer, though `test -x` alone would take it.
         (
@@ -664,6 +667,42 @@ fn evidence_scripts_reject_a_bad_trainer_or_run_before_writing_anything() {
             vec!["no_store"],
             vec![("SHOAL_TRAINER", bin)],
             vec!["no_store/trials"],
+        ),
+        (
+            "select_checkpoint.sh",
+            vec![],
+            vec![],
+            vec!["usage", "RUN_DIR"],
+        ),
+        (
+            "select_checkpoint.sh",
+            vec![nr],
+            vec![("SHOAL_TRAINER", bin)],
+            vec!["not_a_run/checkpoints"],
+        ),
+        (
+            "select_checkpoint.sh",
+            vec![empty_run, "x"],
+            vec![("SHOAL_TRAINER", bin)],
+            vec!["FROM_STEP", "`x`"],
+        ),
+        (
+            "select_checkpoint.sh",
+            vec![empty_run, "0", "0"],
+            vec![("SHOAL_TRAINER", bin)],
+            vec!["EPISODES", "`0`"],
+        ),
+        (
+            "select_checkpoint.sh",
+            vec![empty_run],
+            vec![("SHOAL_TRAINER", bin)],
+            vec!["no step_* checkpoints"],
+        ),
+        (
+            "select_checkpoint.sh",
+            vec![empty_run],
+            vec![("SHOAL_TRAINER", folder)],
+            vec!["SHOAL_TRAINER", folder],
         ),
     ];
     for (name, args, env, must) in cases {
