@@ -104,6 +104,12 @@ pub struct RewardConfig {
     /// (the leader's are otherwise 0). Not in the paper: eq. 16 leaves the leader's course, which
     /// sets the followers' bearing errors, free of the formation (MODEL.md) (default: 0.0)
     pub formation_share: f32,
+    /// Share of another vehicle's failure a vehicle receives: when some vehicle of the formation
+    /// collides or leaves the arena, every vehicle that did not fail itself gets
+    /// `−failure_share` in its `failure` term (a vehicle that failed gets −1 as always). Not in
+    /// the paper, whose eq. 16 leaves approach 2's leader — the only vehicle that senses the
+    /// obstacles — free of its blind followers' collisions (MODEL.md) (default: 0.0)
+    pub failure_share: f32,
     /// The safety margin of the AUV–AUV term alone (eq. 14), m: its radius becomes
     /// `2 (r_A + d_safe_auv)`, the obstacles' terms keep `d_safe`. Not in the paper, which has one
     /// `d_safe` for both: a shorter AUV–AUV radius with a heavier `w_collision_avoid` pushes apart
@@ -128,6 +134,7 @@ impl Default for RewardConfig {
             w_speed: 0.5,
             w_rudder_change: 0.0,
             formation_share: 0.0,
+            failure_share: 0.0,
             d_safe_auv: None,
         }
     }
@@ -1013,6 +1020,7 @@ impl Config {
             0.0,
             10.0,
         )?;
+        range("reward.failure_share", r.failure_share as f64, 0.0, 1.0)?;
         let c = &self.current;
         range("current.speed_range[0]", c.speed_range[0] as f64, 0.0, 3.0)?;
         range(

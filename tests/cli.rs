@@ -460,6 +460,10 @@ fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
             "`reward.formation_share`: must be in [0, 10]",
         ),
         (
+            "reward.failure_share=1.5",
+            "`reward.failure_share`: must be in [0, 1]",
+        ),
+        (
             "reward.d_safe_auv=-1",
             "`reward.d_safe_auv`: must be in [0, 100]",
         ),

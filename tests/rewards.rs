@@ -396,3 +396,49 @@ fn formation_share_adds_to_a_follower_that_leads_followers() {
     let l = formation_of(&shared, 0);
     assert!((l.0 - mean(p1.0, p2.0)).abs() < 1e-6 && (l.1 - mean(p1.1, p2.1)).abs() < 1e-6);
 }
+
+#[test]
+fn failure_share_charges_every_other_vehicle_a_share_of_a_collision() {
+    // An obstacle on F1's slot: F1 collides in the first step, the leader and F2 do not.
+    let collide = |cfg: &Config| {
+        let mut env = posed(cfg);
+        let f1 = env.rows()[0].veh[1];
+        env.rows_mut()[0].obstacles[0] = [f1[0], f1[1], 3.0];
+        env.refresh_obs();
+        env.step(&cruise(3));
+        env
+    };
+    let failure = |env: &BatchedEnv, v: usize| terms_of(env, v)[term::FAILURE];
+    for approach in [1, 2] {
+        let mut base = Config::default();
+        base.approach = shoal::config::Approach::from_number(approach).unwrap();
+        assert_eq!(base.reward.failure_share, 0.0, "off by default");
+        let env = collide(&base);
+        assert_eq!(
+            [failure(&env, 0), failure(&env, 1), failure(&env, 2)],
+            [0.0, -1.0, 0.0],
+            "approach {approach}, no share: only the vehicle that collided"
+        );
+
+        let mut cfg = base.clone();
+        cfg.reward.failure_share = 0.4;
+        let env = collide(&cfg);
+        assert_eq!(
+            [failure(&env, 0), failure(&env, 1), failure(&env, 2)],
+            [-0.4, -1.0, -0.4],
+            "approach {approach}, share 0.4"
+        );
+        let w = cfg.reward.weights();
+        for v in 0..3 {
+            let t = terms_of(&env, v);
+            let sum: f32 = (0..NUM_TERMS).map(|k| w[k] * t[k]).sum();
+            assert!((env.output().reward[v] - sum).abs() < 1e-3, "vehicle {v}");
+        }
+    }
+    // No failure, no share: the posed formation flies on untouched.
+    let mut cfg = Config::default();
+    cfg.reward.failure_share = 1.0;
+    let mut env = posed(&cfg);
+    env.step(&cruise(3));
+    assert_eq!((0..3).map(|v| failure(&env, v)).sum::<f32>(), 0.0);
+}

@@ -425,6 +425,8 @@ fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
     terms[T_RUDDER_CHANGE] = rudder_change(input.y, state[prev_rudder_at(v)], params.rudder_max);
     if ((failed & (1u << v)) != 0u) {
         terms[T_FAILURE] = -1.0;
+    } else if (failed != 0u) {
+        terms[T_FAILURE] = -params.failure_share;
     }
 }
 

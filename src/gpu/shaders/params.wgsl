@@ -81,4 +81,5 @@ struct Params {
     cur_fraction: f32,
     formation_share: f32,
     d_safe_auv: f32,
+    failure_share: f32,
 }
