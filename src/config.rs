@@ -104,11 +104,12 @@ pub struct RewardConfig {
     /// (the leader's are otherwise 0). Not in the paper: eq. 16 leaves the leader's course, which
     /// sets the followers' bearing errors, free of the formation (MODEL.md) (default: 0.0)
     pub formation_share: f32,
-    /// Share of another vehicle's failure a vehicle receives: when some vehicle of the formation
-    /// collides or leaves the arena, every vehicle that did not fail itself gets
-    /// `−failure_share` in its `failure` term (a vehicle that failed gets −1 as always). Not in
-    /// the paper, whose eq. 16 leaves approach 2's leader — the only vehicle that senses the
-    /// obstacles — free of its blind followers' collisions (MODEL.md) (default: 0.0)
+    /// Share of another vehicle's failure a vehicle with followers receives: when some vehicle
+    /// of the formation collides or leaves the arena, every vehicle that leads followers (the
+    /// leader; F1 and F2 in the five-vehicle tree) and did not fail itself gets `−failure_share`
+    /// in its `failure` term (a vehicle that failed gets −1 as always). Not in the paper, whose
+    /// eq. 16 leaves approach 2's leader — the only vehicle that senses the obstacles — free of
+    /// its blind followers' collisions (MODEL.md) (default: 0.0)
     pub failure_share: f32,
     /// The safety margin of the AUV–AUV term alone (eq. 14), m: its radius becomes
     /// `2 (r_A + d_safe_auv)`, the obstacles' terms keep `d_safe`. Not in the paper, which has one

@@ -398,16 +398,17 @@ fn formation_share_adds_to_a_follower_that_leads_followers() {
 }
 
 #[test]
-fn failure_share_charges_every_other_vehicle_a_share_of_a_collision() {
-    // An obstacle on F1's slot: F1 collides in the first step, the leader and F2 do not.
-    let collide = |cfg: &Config| {
+fn failure_share_charges_a_vehicle_with_followers_a_share_of_another_vehicles_collision() {
+    // An obstacle on vehicle `v`: it collides in the first step, the others do not.
+    let collide_at = |cfg: &Config, v: usize| {
         let mut env = posed(cfg);
-        let f1 = env.rows()[0].veh[1];
-        env.rows_mut()[0].obstacles[0] = [f1[0], f1[1], 3.0];
+        let s = env.rows()[0].veh[v];
+        env.rows_mut()[0].obstacles[0] = [s[0], s[1], 3.0];
         env.refresh_obs();
         env.step(&cruise(3));
         env
     };
+    let collide = |cfg: &Config| collide_at(cfg, 1);
     let failure = |env: &BatchedEnv, v: usize| terms_of(env, v)[term::FAILURE];
     for approach in [1, 2] {
         let mut base = Config::default();
@@ -425,8 +426,14 @@ fn failure_share_charges_every_other_vehicle_a_share_of_a_collision() {
         let env = collide(&cfg);
         assert_eq!(
             [failure(&env, 0), failure(&env, 1), failure(&env, 2)],
-            [-0.4, -1.0, -0.4],
-            "approach {approach}, share 0.4"
+            [-0.4, -1.0, 0.0],
+            "approach {approach}, share 0.4: the leader answers for F1, F2 leads no one"
+        );
+        let env = collide_at(&cfg, 0);
+        assert_eq!(
+            [failure(&env, 0), failure(&env, 1), failure(&env, 2)],
+            [-1.0, 0.0, 0.0],
+            "approach {approach}, share 0.4, the leader collides: its own penalty only"
         );
         let w = cfg.reward.weights();
         for v in 0..3 {
@@ -435,6 +442,21 @@ fn failure_share_charges_every_other_vehicle_a_share_of_a_collision() {
             assert!((env.output().reward[v] - sum).abs() < 1e-3, "vehicle {v}");
         }
     }
+    // The five-vehicle tree: F3 (vehicle 3, F1's follower) collides; the leader, F1 and F2 lead
+    // followers and are charged, F4 is not.
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/five_vehicles.toml");
+    let mut cfg = Config::from_file(std::path::Path::new(path)).unwrap();
+    cfg.reward.failure_share = 0.25;
+    let mut env = BatchedEnv::new(&cfg, 1, 1).unwrap();
+    let f3 = env.rows()[0].veh[3];
+    env.rows_mut()[0].obstacles.fill([0.0; 3]);
+    env.rows_mut()[0].obstacles[0] = [f3[0], f3[1], 3.0];
+    env.refresh_obs();
+    env.step(&cruise(5));
+    assert_eq!(
+        (0..5).map(|v| failure(&env, v)).collect::<Vec<_>>(),
+        [-0.25, -0.25, -0.25, -1.0, 0.0]
+    );
     // No failure, no share: the posed formation flies on untouched.
     let mut cfg = Config::default();
     cfg.reward.failure_share = 1.0;

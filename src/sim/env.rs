@@ -973,8 +973,8 @@ fn reward_terms(
     terms[term::RUDDER_CHANGE] = rudder_change(input.1, row.prev_rudder[v], p.limits.rudder_max);
     if failed & (1 << v) != 0 {
         terms[term::FAILURE] = -1.0;
-    } else if failed != 0 {
-        // Another vehicle's failure (`reward.failure_share`, MODEL.md).
+    } else if failed != 0 && (1..p.nveh).any(|w| p.parent[w] == v) {
+        // Another vehicle's failure, to a vehicle with followers (`reward.failure_share`, MODEL.md).
         terms[term::FAILURE] = -cfg.reward.failure_share;
     }
 }

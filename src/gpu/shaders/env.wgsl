@@ -426,7 +426,15 @@ fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
     if ((failed & (1u << v)) != 0u) {
         terms[T_FAILURE] = -1.0;
     } else if (failed != 0u) {
-        terms[T_FAILURE] = -params.failure_share;
+        var leads = false;
+        for (var w = 1u; w < params.nveh; w++) {
+            if (params.parent[w] == v) {
+                leads = true;
+            }
+        }
+        if (leads) {
+            terms[T_FAILURE] = -params.failure_share;
+        }
     }
 }
 
