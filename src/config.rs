@@ -282,15 +282,28 @@ pub enum ObsPart {
     HeadingDifference,
     /// Approach 2's leader: the formation's circumcircle in the leader's frame.
     Circumcircle,
+    /// Every vehicle: the nearest edge of the arena (the operating area's geofence) from its
+    /// measured pose — the distance scaled by `env.geofence_range` and clipped to 1, and the edge's
+    /// bearing (sin, cos). Not among the default parts: name it in `extended_parts`.
+    Geofence,
 }
 
 impl ObsPart {
-    /// Every part, in the order the observation holds them.
-    pub const ALL: [ObsPart; 4] = [
+    /// The parts `observation = "extended"` holds when `extended_parts` is not given.
+    pub const DEFAULT: [ObsPart; 4] = [
         ObsPart::ObstacleBearings,
         ObsPart::OwnRates,
         ObsPart::HeadingDifference,
         ObsPart::Circumcircle,
+    ];
+
+    /// Every part, in the order the observation holds them.
+    pub const ALL: [ObsPart; 5] = [
+        ObsPart::ObstacleBearings,
+        ObsPart::OwnRates,
+        ObsPart::HeadingDifference,
+        ObsPart::Circumcircle,
+        ObsPart::Geofence,
     ];
 
     /// Its bit in [`Config::obs_parts`] (the WGSL kernel's `params.extended`).
@@ -300,6 +313,7 @@ impl ObsPart {
             ObsPart::OwnRates => 2,
             ObsPart::HeadingDifference => 4,
             ObsPart::Circumcircle => 8,
+            ObsPart::Geofence => 16,
         }
     }
 }
@@ -346,7 +360,8 @@ pub struct Config {
     /// Observation variant, `paper` or `extended` (default: "paper")
     pub observation: ObservationKind,
     /// With `observation = "extended"`: which of its additions it holds, any of
-    /// `obstacle_bearings`, `own_rates`, `heading_difference`, `circumcircle` (default: all)
+    /// `obstacle_bearings`, `own_rates`, `heading_difference`, `circumcircle`, `geofence`
+    /// (default: the first four)
     #[serde(skip_serializing_if = "Option::is_none")]
     pub extended_parts: Option<Vec<ObsPart>>,
     /// Number of formations stepped together (default: 4096)
@@ -594,6 +609,9 @@ pub struct EnvConfig {
     pub randomize_start: bool,
     /// With `randomize_start`: each follower starts within ± this of its slot on both axes, m (default: 5.0)
     pub start_jitter: f32,
+    /// With the extended part `geofence`: the distance to the arena's edge at which its reading
+    /// saturates, m (default: 100.0)
+    pub geofence_range: f32,
 }
 
 impl Default for EnvConfig {
@@ -610,6 +628,7 @@ impl Default for EnvConfig {
             desired_speed: 1.5,
             randomize_start: false,
             start_jitter: 5.0,
+            geofence_range: 100.0,
         }
     }
 }
@@ -928,6 +947,12 @@ impl Config {
             MAX_SLOTS as f64,
         )?;
         range("env.desired_speed", e.desired_speed as f64, 0.1, 3.0)?;
+        range(
+            "env.geofence_range",
+            e.geofence_range as f64,
+            1.0,
+            e.arena_size as f64,
+        )?;
         range("env.start_jitter", e.start_jitter as f64, 0.0, 50.0)?;
         range("obstacles.count", o.count as f64, 0.0, MAX_OBSTACLES as f64)?;
         range(
@@ -1186,15 +1211,15 @@ impl Config {
         Ok(())
     }
 
-    /// The extended observation's parts as [`ObsPart::bit`]s: 0 for the paper observation, every
-    /// bit for `extended` unless `extended_parts` names fewer.
+    /// The extended observation's parts as [`ObsPart::bit`]s: 0 for the paper observation, the
+    /// default parts' bits for `extended` unless `extended_parts` names others.
     pub fn obs_parts(&self) -> u32 {
         match self.observation {
             ObservationKind::Paper => 0,
             ObservationKind::Extended => self
                 .extended_parts
                 .as_deref()
-                .unwrap_or(&ObsPart::ALL)
+                .unwrap_or(&ObsPart::DEFAULT)
                 .iter()
                 .fold(0, |m, p| m | p.bit()),
         }

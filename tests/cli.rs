@@ -464,6 +464,10 @@ fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
             "`reward.failure_share`: must be in [0, 1]",
         ),
         (
+            "env.geofence_range=0.5",
+            "`env.geofence_range`: must be in [1, 500]",
+        ),
+        (
             "reward.d_safe_auv=-1",
             "`reward.d_safe_auv`: must be in [0, 100]",
         ),

@@ -260,6 +260,9 @@ fn equivalent_with_parts(approach: u8, observation: ObservationKind, parts: Opti
     };
     let mut cfg = config(approach, observation);
     cfg.extended_parts = parts;
+    // Starts lie 200-300 m from every edge: a geofence range beyond that keeps its distance
+    // reading off its clip.
+    cfg.env.geofence_range = 320.0;
     let n = 256;
     let mut cpu = BatchedEnv::new(&cfg, n, 0).unwrap();
     let mut gpu = WgslEnv::new(&cfg, n, &dev.device, dev.max_binding).unwrap();
@@ -285,9 +288,11 @@ fn equivalent_with_parts(approach: u8, observation: ObservationKind, parts: Opti
     let nveh = cfg.num_vehicles();
     let p = cpu.params();
     let row = p.obs_row;
-    // The leader's last three extended elements in approach 2: the circumcircle.
+    // The leader's last three extended elements in approach 2 (before the geofence's three, when
+    // it observes them): the circumcircle.
     let circumcircle = if approach == 2 && cfg.has_part(ObsPart::Circumcircle) {
-        p.obs_offset[0] + p.obs_dim[0] - 3..p.obs_offset[0] + p.obs_dim[0]
+        let end = p.obs_offset[0] + p.obs_dim[0] - 3 * usize::from(cfg.has_part(ObsPart::Geofence));
+        end - 3..end
     } else {
         0..0
     };
@@ -365,6 +370,14 @@ fn wgsl_equals_cpu_with_some_extended_parts() {
         ObservationKind::Extended,
         Some(vec![ObsPart::OwnRates, ObsPart::Circumcircle]),
     );
+}
+
+/// The geofence part (every vehicle's nearest arena edge) in the kernel as in the reference:
+/// approach 1 with it alone, approach 2 with every part.
+#[test]
+fn wgsl_equals_cpu_with_the_geofence() {
+    equivalent_with_parts(1, ObservationKind::Extended, Some(vec![ObsPart::Geofence]));
+    equivalent_with_parts(2, ObservationKind::Extended, Some(ObsPart::ALL.to_vec()));
 }
 
 #[test]

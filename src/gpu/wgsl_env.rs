@@ -197,12 +197,13 @@ pub struct GpuParams {
     pub formation_share: f32,
     pub d_safe_auv: f32,
     pub failure_share: f32,
+    pub geofence_range: f32,
 }
 
 /// Size of `GpuParams` in bytes (also the WGSL struct's size, checked by the naga test).
 pub const GPU_PARAMS_BYTES: usize = std::mem::size_of::<GpuParams>();
 const _: () =
-    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 9));
+    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 10));
 
 impl GpuParams {
     /// Packs the parameters; derived values (radians, φ = exp(−Δt/T), the delay law's mass) are
@@ -248,6 +249,7 @@ impl GpuParams {
         g.formation_share = cfg.reward.formation_share;
         g.d_safe_auv = cfg.reward.auv_margin();
         g.failure_share = cfg.reward.failure_share;
+        g.geofence_range = cfg.env.geofence_range;
         g.w[..NUM_TERMS].copy_from_slice(&cfg.reward.weights());
         let c = &cfg.current;
         g.cur_speed_min = c.speed_range[0];

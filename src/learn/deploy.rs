@@ -296,6 +296,7 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
                 msg,
             ));
         }
+        geofence(cfg, &mut o, own);
         return o;
     }
     let f = &cfg.formation.followers[v - 1];
@@ -368,7 +369,30 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
     if senses && cfg.has_part(ObsPart::ObstacleBearings) {
         slots_bearing(&mut o);
     }
+    geofence(cfg, &mut o, own);
     o
+}
+
+/// The `geofence` part's elements, last in every vehicle's observation.
+fn geofence(cfg: &Config, o: &mut Vec<ObsElement>, own: &str) {
+    if !cfg.has_part(ObsPart::Geofence) {
+        return;
+    }
+    let (size, range) = (cfg.env.arena_size, cfg.env.geofence_range);
+    o.push(el(
+        "geofence_distance",
+        "1",
+        format!("distance to the nearest edge of the {size} m square operating area / {range} m, clipped to [0, 1]"),
+        own,
+    ));
+    for f in ["sin", "cos"] {
+        o.push(el(
+            format!("geofence_bearing_{f}"),
+            "1",
+            format!("{f} of the bearing of that edge's nearest point from the heading (positive to port)"),
+            own,
+        ));
+    }
 }
 
 /// `contract.json`: per role, the observation element by element, the action mapping, the

@@ -12,7 +12,7 @@
 //! independent of thread count and of each other. Static data live in [`EnvParams`], per-row state
 //! in [`RowState`] (gymnax's `EnvParams` / `EnvState` split).
 
-use std::f32::consts::PI;
+use std::f32::consts::{FRAC_PI_2, PI};
 
 use rayon::prelude::*;
 
@@ -203,19 +203,26 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     } else {
         0
     };
-    if v == 0 {
-        let circle = cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::Circumcircle);
-        4 + k + bearings + if circle { 3 } else { 0 }
+    let fence = if cfg.has_part(ObsPart::Geofence) {
+        3
     } else {
-        let senses = cfg.approach == Approach::AllSense;
-        6 + if senses { k + bearings } else { 0 }
-            + if cfg.has_part(ObsPart::OwnRates) {
-                2
-            } else {
-                0
-            }
-            + usize::from(cfg.has_part(ObsPart::HeadingDifference))
-    }
+        0
+    };
+    fence
+        + if v == 0 {
+            let circle =
+                cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::Circumcircle);
+            4 + k + bearings + if circle { 3 } else { 0 }
+        } else {
+            let senses = cfg.approach == Approach::AllSense;
+            6 + if senses { k + bearings } else { 0 }
+                + if cfg.has_part(ObsPart::OwnRates) {
+                    2
+                } else {
+                    0
+                }
+                + usize::from(cfg.has_part(ObsPart::HeadingDifference))
+        }
 }
 
 /// Dynamic state of one formation (one row of the batch).
@@ -1098,8 +1105,37 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
                 }
             }
         }
+        if has(ObsPart::Geofence) {
+            let g = geofence(
+                cfg.env.arena_size,
+                cfg.env.geofence_range,
+                me[0],
+                me[1],
+                me[2],
+            );
+            for x in g {
+                push(x);
+            }
+        }
         debug_assert_eq!(i, p.obs_dim[v]);
     }
+}
+
+/// The nearest edge of a square arena of side `size` seen from `(x, y)` heading `psi`:
+/// `[clamp(d, 0, range) / range, sin β, cos β]`, `d` the distance to that edge and `β` the
+/// bearing of its nearest point relative to the heading (positive to the left). Ties go to the
+/// first of west, east, south, north. Twin: `geofence`.
+pub fn geofence(size: f32, range: f32, x: f32, y: f32, psi: f32) -> [f32; 3] {
+    let mut d = x;
+    let mut dir = PI;
+    for (e, a) in [(size - x, 0.0), (y, -FRAC_PI_2), (size - y, FRAC_PI_2)] {
+        if e < d {
+            d = e;
+            dir = a;
+        }
+    }
+    let b = wrap_pi(dir - psi);
+    [d.clamp(0.0, range) / range, b.sin(), b.cos()]
 }
 
 /// Uniform random actions in `[-1, 1]` for every row and vehicle at `step` (the random policy of

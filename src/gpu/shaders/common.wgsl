@@ -84,6 +84,27 @@ fn relative_bearing(x: f32, y: f32, psi: f32, px: f32, py: f32) -> f32 {
     return wrap_pi(atan2(py - y, px - x) - psi);
 }
 
+// The nearest arena edge: (clamp(d, 0, range) / range, sin β, cos β); ties to west, east, south,
+// north in that order. Twin: `sim::env::geofence`.
+fn geofence(size: f32, range: f32, x: f32, y: f32, psi: f32) -> vec3<f32> {
+    var d = x;
+    var dir = PI;
+    if (size - x < d) {
+        d = size - x;
+        dir = 0.0;
+    }
+    if (y < d) {
+        d = y;
+        dir = -0.5 * PI;
+    }
+    if (size - y < d) {
+        d = size - y;
+        dir = 0.5 * PI;
+    }
+    let b = wrap_pi(dir - psi);
+    return vec3<f32>(clamp(d, 0.0, range) / range, sin(b), cos(b));
+}
+
 // Returns (d_FL, λ_FL).
 fn formation_geometry(lx: f32, ly: f32, lpsi: f32, fx: f32, fy: f32) -> vec2<f32> {
     let dx = fx - lx;

@@ -527,7 +527,7 @@ fn observe(key: Key, to_final: bool) {
     let nveh = params.nveh;
     let k = params.slots;
     // Bits of the extended observation's parts (ObsPart::bit): 1 obstacle bearings, 2 own rates,
-    // 4 heading difference, 8 circumcircle; 0 = the paper observation.
+    // 4 heading difference, 8 circumcircle, 16 geofence; 0 = the paper observation.
     let parts = params.extended;
     let bearings = (parts & 1u) != 0u;
     let vd = params.v_desired;
@@ -587,6 +587,12 @@ fn observe(key: Key, to_final: bool) {
             if (senses && bearings) {
                 push_bearings(k);
             }
+        }
+        if ((parts & 16u) != 0u) {
+            let g = geofence(params.arena, params.geofence_range, me.s[0], me.s[1], me.s[2]);
+            push(g.x);
+            push(g.y);
+            push(g.z);
         }
     }
 }

@@ -82,4 +82,5 @@ struct Params {
     formation_share: f32,
     d_safe_auv: f32,
     failure_share: f32,
+    geofence_range: f32,
 }

@@ -1,0 +1,104 @@
+//! Where a policy's random episodes fail: flies `trainer eval`'s random episodes (the standard
+//! layout, the evaluation seed) with every episode recorded, and prints one line per failed
+//! episode — what ended it, which vehicle, how far the leader still was from the target, how far
+//! the target lies from the nearest corner — then counts by cause and vehicle.
+//!
+//! `cargo run --release --example failure_anatomy -- POLICY [EPISODES] [SEED] [current]`
+use std::path::PathBuf;
+
+use burn::tensor::Device;
+use shoal::eval::{Controller, Request, run};
+use shoal::learn::policy::load;
+use shoal::sim::env::event;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(dir) = args.first() else {
+        eprintln!("usage: failure_anatomy POLICY [EPISODES] [SEED] [current]");
+        std::process::exit(2);
+    };
+    let episodes: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1000);
+    let seed: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20261212);
+    let current = args.get(3).is_some_and(|s| s == "current");
+    let device = Device::flex();
+    let policy = match load(&PathBuf::from(dir), &device) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    };
+    let mut cfg = policy.meta.config.clone();
+    cfg.current.enabled = current;
+    cfg.current.fraction = 1.0;
+    cfg.delay.enabled = false;
+    cfg.nav_error.enabled = false;
+    cfg.obstacles = shoal::config::ObstacleConfig::default();
+    let size = cfg.env.arena_size;
+    let req = Request {
+        cfg: &cfg,
+        episodes,
+        seed,
+        scenario: None,
+        record: episodes,
+        wgsl: None,
+    };
+    let mut ctl = Controller::Policy(&policy, device.clone());
+    let (recs, traces) = run(&req, &mut ctl).unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        std::process::exit(2);
+    });
+    let shell = cfg.env.shell_radius;
+    let mut counts = std::collections::BTreeMap::<String, u32>::new();
+    println!("episode cause vehicle t_s leader_to_target_m target_to_corner_m edge_m");
+    for (i, (rec, tr)) in recs.iter().zip(&traces).enumerate() {
+        if rec.success() {
+            continue;
+        }
+        let last = tr.veh.last().expect("a recorded episode has samples");
+        let l = last[0];
+        let to_target = (tr.target[0] - l[0]).hypot(tr.target[1] - l[1]);
+        let corner = [0.0, size]
+            .iter()
+            .flat_map(|&cx| [0.0, size].map(move |cy| (cx, cy)))
+            .map(|(cx, cy)| (tr.target[0] - cx).hypot(tr.target[1] - cy))
+            .fold(f32::INFINITY, f32::min);
+        // Distance of each vehicle inside the arena's edge (negative: outside) at the last sample.
+        let edge = |s: &[f32; 6]| s[0].min(size - s[0]).min(s[1]).min(size - s[1]);
+        let (cause, who, e) = if rec.events & event::OBSTACLE_COLLISION != 0 {
+            let gap = |s: &[f32; 6]| {
+                tr.obstacles
+                    .iter()
+                    .filter(|o| o[2] > 0.0)
+                    .map(|o| (o[0] - s[0]).hypot(o[1] - s[1]) - o[2] - shell)
+                    .fold(f32::INFINITY, f32::min)
+            };
+            let v = (0..last.len())
+                .min_by(|&a, &b| gap(&last[a]).total_cmp(&gap(&last[b])))
+                .unwrap_or(0);
+            ("obstacle", v, edge(&last[v]))
+        } else if rec.events & event::AUV_COLLISION != 0 {
+            ("auv", 9, edge(&last[0]))
+        } else if rec.events & event::LEFT_ARENA != 0 {
+            let v = (0..last.len())
+                .min_by(|&a, &b| edge(&last[a]).total_cmp(&edge(&last[b])))
+                .unwrap_or(0);
+            ("left_arena", v, edge(&last[v]))
+        } else if rec.events & event::TIME_LIMIT != 0 {
+            ("timeout", 0, edge(&last[0]))
+        } else {
+            ("other", 0, edge(&last[0]))
+        };
+        let key = if who == 9 {
+            cause.to_string()
+        } else {
+            format!("{cause} v{who}")
+        };
+        *counts.entry(key).or_default() += 1;
+        let t = tr.t.last().copied().unwrap_or(0.0);
+        println!("{i} {cause} {who} {t:.1} {to_target:.1} {corner:.1} {e:.1}");
+    }
+    for (k, n) in &counts {
+        println!("# {k}: {n}");
+    }
+}
