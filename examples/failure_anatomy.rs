@@ -4,11 +4,13 @@
 //! the target lies from the nearest corner — then counts by cause and vehicle.
 //!
 //! `cargo run --release --example failure_anatomy -- POLICY [EPISODES] [SEED] [current]`
+//! (a bad argument or policy is one error line, exit code 2). The episodes are set up as
+//! `trainer eval` sets them (its conditions, not the training config's); keep the two alike.
 use std::path::PathBuf;
 
 use burn::tensor::Device;
 use shoal::eval::{Controller, Request, run};
-use shoal::learn::policy::load;
+use shoal::learn::policy::load_as;
 use shoal::sim::env::event;
 
 fn main() {
@@ -17,17 +19,34 @@ fn main() {
         eprintln!("usage: failure_anatomy POLICY [EPISODES] [SEED] [current]");
         std::process::exit(2);
     };
-    let episodes: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1000);
-    let seed: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20261212);
-    let current = args.get(3).is_some_and(|s| s == "current");
-    let device = Device::flex();
-    let policy = match load(&PathBuf::from(dir), &device) {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("error: {e}");
-            std::process::exit(2);
-        }
+    let fail = |msg: String| -> ! {
+        eprintln!("error: failure_anatomy: {msg}");
+        std::process::exit(2);
     };
+    let episodes: usize = match args.get(1) {
+        None => 1000,
+        Some(s) => s
+            .parse()
+            .ok()
+            .filter(|n| (1..=1_000_000).contains(n))
+            .unwrap_or_else(|| fail(format!("EPISODES: expected 1..1000000 (got {s})"))),
+    };
+    let seed: u64 = match args.get(2) {
+        None => 20261212,
+        Some(s) => s
+            .parse()
+            .unwrap_or_else(|_| fail(format!("SEED: expected an integer (got {s})"))),
+    };
+    let current = match args.get(3).map(String::as_str) {
+        None => false,
+        Some("current") => true,
+        Some(s) => fail(format!(
+            "the fourth argument may only be `current` (got {s})"
+        )),
+    };
+    let device = Device::flex();
+    let policy =
+        load_as(&PathBuf::from(dir), &device, "POLICY").unwrap_or_else(|e| fail(e.to_string()));
     let mut cfg = policy.meta.config.clone();
     cfg.current.enabled = current;
     cfg.current.fraction = 1.0;
@@ -44,10 +63,7 @@ fn main() {
         wgsl: None,
     };
     let mut ctl = Controller::Policy(&policy, device.clone());
-    let (recs, traces) = run(&req, &mut ctl).unwrap_or_else(|e| {
-        eprintln!("error: {e}");
-        std::process::exit(2);
-    });
+    let (recs, traces) = run(&req, &mut ctl).unwrap_or_else(|e| fail(e.to_string()));
     let shell = cfg.env.shell_radius;
     let mut counts = std::collections::BTreeMap::<String, u32>::new();
     println!("episode cause vehicle t_s leader_to_target_m target_to_corner_m edge_m");
@@ -65,6 +81,12 @@ fn main() {
             .fold(f32::INFINITY, f32::min);
         // Distance of each vehicle inside the arena's edge (negative: outside) at the last sample.
         let edge = |s: &[f32; 6]| s[0].min(size - s[0]).min(s[1]).min(size - s[1]);
+        // The vehicle for which `f` is smallest at the last sample.
+        let argmin = |f: &dyn Fn(&[f32; 6]) -> f32| {
+            (0..last.len())
+                .min_by(|&a, &b| f(&last[a]).total_cmp(&f(&last[b])))
+                .unwrap_or(0)
+        };
         let (cause, who, e) = if rec.events & event::OBSTACLE_COLLISION != 0 {
             let gap = |s: &[f32; 6]| {
                 tr.obstacles
@@ -73,16 +95,12 @@ fn main() {
                     .map(|o| (o[0] - s[0]).hypot(o[1] - s[1]) - o[2] - shell)
                     .fold(f32::INFINITY, f32::min)
             };
-            let v = (0..last.len())
-                .min_by(|&a, &b| gap(&last[a]).total_cmp(&gap(&last[b])))
-                .unwrap_or(0);
+            let v = argmin(&gap);
             ("obstacle", v, edge(&last[v]))
         } else if rec.events & event::AUV_COLLISION != 0 {
             ("auv", 9, edge(&last[0]))
         } else if rec.events & event::LEFT_ARENA != 0 {
-            let v = (0..last.len())
-                .min_by(|&a, &b| edge(&last[a]).total_cmp(&edge(&last[b])))
-                .unwrap_or(0);
+            let v = argmin(&edge);
             ("left_arena", v, edge(&last[v]))
         } else if rec.events & event::TIME_LIMIT != 0 {
             ("timeout", 0, edge(&last[0]))

@@ -203,11 +203,7 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     } else {
         0
     };
-    let fence = if cfg.has_part(ObsPart::Geofence) {
-        3
-    } else {
-        0
-    };
+    let fence = 3 * usize::from(cfg.has_part(ObsPart::Geofence));
     fence
         + if v == 0 {
             let circle =

@@ -1,0 +1,51 @@
+//! `examples/failure_anatomy.rs` as a user meets it: a bad argument or a missing policy is one
+//! error line and exit code 2. (`cargo test` builds the examples beside the test binaries.)
+
+mod common;
+
+use common::assert_input_error;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn example() -> PathBuf {
+    // target/<profile>/deps/<this test> → target/<profile>/examples/failure_anatomy
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().and_then(|d| d.parent()).unwrap();
+    let bin = dir.join("examples").join("failure_anatomy");
+    assert!(bin.exists(), "{} not built", bin.display());
+    bin
+}
+
+#[test]
+fn bad_arguments_and_a_missing_policy_are_one_error_line_with_exit_code_2() {
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/policies/approach2");
+    for (args, must) in [
+        (vec![shipped, "abc"], "EPISODES"),
+        (vec![shipped, "0"], "EPISODES"),
+        (vec![shipped, "10", "x"], "SEED"),
+        (vec![shipped, "10", "1", "wind"], "`current`"),
+        (vec!["/nonexistent/policy"], "POLICY"),
+    ] {
+        let o = Command::new(example()).args(&args).output().unwrap();
+        assert_input_error(&o, &["failure_anatomy", must]);
+    }
+}
+
+#[test]
+fn the_shipped_policy_lists_each_failed_episode_and_counts_them() {
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/policies/approach2");
+    let o = Command::new(example())
+        .args([shipped, "64"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8(o.stdout).unwrap();
+    let rows = out.lines().skip(1).filter(|l| !l.starts_with('#')).count();
+    let counted: u32 = out
+        .lines()
+        .filter_map(|l| l.strip_prefix("# "))
+        .map(|l| l.rsplit(' ').next().unwrap().parse::<u32>().unwrap())
+        .sum();
+    assert!(out.starts_with("episode cause vehicle"), "{out}");
+    assert_eq!(rows as u32, counted, "one row per counted failure: {out}");
+}
