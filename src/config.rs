@@ -286,6 +286,11 @@ pub enum ObsPart {
     /// measured pose — the distance scaled by `env.geofence_range` and clipped to 1, and the edge's
     /// bearing (sin, cos). Not among the default parts: name it in `extended_parts`.
     Geofence,
+    /// Every vehicle: the nearest other vehicle within `env.neighbour_range` (acoustic ranging:
+    /// true relative position) — the distance scaled as a sonar slot, `(d − R)/R ∈ [-1, 0]`,
+    /// 0 when none is in range, and its bearing (sin, cos), 0 when none. Not among the
+    /// default parts: name it in `extended_parts`.
+    Neighbours,
 }
 
 impl ObsPart {
@@ -298,12 +303,13 @@ impl ObsPart {
     ];
 
     /// Every part, in the order the observation holds them.
-    pub const ALL: [ObsPart; 5] = [
+    pub const ALL: [ObsPart; 6] = [
         ObsPart::ObstacleBearings,
         ObsPart::OwnRates,
         ObsPart::HeadingDifference,
         ObsPart::Circumcircle,
         ObsPart::Geofence,
+        ObsPart::Neighbours,
     ];
 
     /// Its bit in [`Config::obs_parts`] (the WGSL kernel's `params.extended`).
@@ -314,6 +320,7 @@ impl ObsPart {
             ObsPart::HeadingDifference => 4,
             ObsPart::Circumcircle => 8,
             ObsPart::Geofence => 16,
+            ObsPart::Neighbours => 32,
         }
     }
 }
@@ -360,8 +367,8 @@ pub struct Config {
     /// Observation variant, `paper` or `extended` (default: "paper")
     pub observation: ObservationKind,
     /// With `observation = "extended"`: which of its additions it holds, any of
-    /// `obstacle_bearings`, `own_rates`, `heading_difference`, `circumcircle`, `geofence`
-    /// (default: the first four)
+    /// `obstacle_bearings`, `own_rates`, `heading_difference`, `circumcircle`, `geofence`,
+    /// `neighbours` (default: the first four)
     #[serde(skip_serializing_if = "Option::is_none")]
     pub extended_parts: Option<Vec<ObsPart>>,
     /// Number of formations stepped together (default: 4096)
@@ -612,6 +619,9 @@ pub struct EnvConfig {
     /// With the extended part `geofence`: the distance to the arena's edge at which its reading
     /// saturates, m (default: 100.0)
     pub geofence_range: f32,
+    /// With the extended part `neighbours`: the range within which a vehicle senses the nearest
+    /// other vehicle, m of centre distance (default: 20.0)
+    pub neighbour_range: f32,
 }
 
 impl Default for EnvConfig {
@@ -629,6 +639,7 @@ impl Default for EnvConfig {
             randomize_start: false,
             start_jitter: 5.0,
             geofence_range: 100.0,
+            neighbour_range: 20.0,
         }
     }
 }
@@ -950,6 +961,12 @@ impl Config {
         range(
             "env.geofence_range",
             e.geofence_range as f64,
+            1.0,
+            e.arena_size as f64,
+        )?;
+        range(
+            "env.neighbour_range",
+            e.neighbour_range as f64,
             1.0,
             e.arena_size as f64,
         )?;

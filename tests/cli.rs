@@ -468,6 +468,10 @@ fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
             "`env.geofence_range`: must be in [1, 500]",
         ),
         (
+            "env.neighbour_range=0",
+            "`env.neighbour_range`: must be in [1, 500]",
+        ),
+        (
             "reward.d_safe_auv=-1",
             "`reward.d_safe_auv`: must be in [0, 100]",
         ),

@@ -100,12 +100,13 @@ fn each_part_set_observes_exactly_the_full_observations_elements_of_those_parts(
 }
 
 #[test]
-fn no_extended_parts_given_means_every_part_but_the_geofence() {
+fn no_extended_parts_given_means_every_part_but_the_geofence_and_the_neighbours() {
     for approach in [Approach::AllSense, Approach::LeaderSenses] {
         let four = config(approach, Some(ObsPart::DEFAULT.to_vec()));
         let default = config(approach, None);
         assert_eq!(four.obs_parts(), default.obs_parts());
         assert!(!default.has_part(ObsPart::Geofence));
+        assert!(!default.has_part(ObsPart::Neighbours));
         assert_eq!(named_obs(&four, 20), named_obs(&default, 20));
     }
 }
@@ -172,4 +173,73 @@ fn the_geofence_reads_the_nearest_arena_edge_from_each_vehicles_measured_pose() 
         let names = observation(&cfg, 1);
         assert_eq!(names[names.len() - 3].name, "geofence_distance");
     }
+}
+
+/// The neighbours part reads the nearest other vehicle within `env.neighbour_range` from the
+/// true states (acoustic ranging): `(d − R)/R` and the bearing from the heading, positive to
+/// port, zeros when none is in range; it is the last three elements of every vehicle's
+/// observation, after the geofence's.
+#[test]
+fn the_neighbours_part_reads_the_nearest_other_vehicle_in_range() {
+    use shoal::sim::env::{nearest_vehicle, observe};
+    use shoal::sim::rng::Key;
+    use std::f32::consts::FRAC_PI_2;
+    let close = |a: [f32; 3], b: [f32; 3]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-5);
+    let at = |x: f32, y: f32, psi: f32| [x, y, psi, 0.0, 0.0, 0.0];
+    // Vehicle 1 10 m east and vehicle 2 5 m north of vehicle 0 heading east: vehicle 2, to port.
+    let veh = [
+        at(100.0, 100.0, 0.0),
+        at(110.0, 100.0, 0.0),
+        at(100.0, 105.0, 0.0),
+    ];
+    assert!(close(nearest_vehicle(&veh, 0, 20.0), [-0.75, 1.0, 0.0]));
+    // Vehicle 1 sees vehicle 0 10 m astern (vehicle 2 is 11.2 m away).
+    assert!(close(nearest_vehicle(&veh, 1, 20.0), [-0.5, 0.0, -1.0]));
+    // Heading north, vehicle 2 sees vehicle 0 dead astern too.
+    let mut north = veh;
+    north[2][2] = FRAC_PI_2;
+    assert!(close(nearest_vehicle(&north, 2, 20.0), [-0.75, 0.0, -1.0]));
+    // Nothing within range: zeros; a range past the gap sees it.
+    assert_eq!(nearest_vehicle(&veh, 0, 4.0), [0.0; 3]);
+    assert!(nearest_vehicle(&veh, 0, 5.5)[0] < 0.0);
+    // Equal distances: the lower index.
+    let tie = [at(0.0, 0.0, 0.0), at(0.0, 8.0, 0.0), at(0.0, -8.0, 0.0)];
+    assert!(close(nearest_vehicle(&tie, 0, 20.0), [-0.6, 1.0, 0.0]));
+
+    for approach in [Approach::AllSense, Approach::LeaderSenses] {
+        let mut cfg = config(approach, Some(vec![ObsPart::Geofence, ObsPart::Neighbours]));
+        cfg.delay.enabled = false;
+        let env = BatchedEnv::new(&cfg, 1, 1).unwrap();
+        let p = env.params();
+        let mut row = env.rows()[0].clone();
+        row.veh = veh.to_vec();
+        let mut obs = vec![0.0; p.obs_row];
+        observe(p, Key::new(cfg.seed, 0, 0), &row, &mut obs);
+        for v in 0..p.nveh {
+            let end = p.obs_offset[v] + p.obs_dim[v];
+            let got = [obs[end - 3], obs[end - 2], obs[end - 1]];
+            assert_eq!(
+                got,
+                nearest_vehicle(&row.veh, v, cfg.env.neighbour_range),
+                "{approach:?} vehicle {v}"
+            );
+            assert!(got[0] < 0.0, "{approach:?} vehicle {v}: in range");
+        }
+        let names = observation(&cfg, 1);
+        assert_eq!(names[names.len() - 3].name, "neighbour_distance");
+        assert_eq!(names[names.len() - 6].name, "geofence_distance");
+    }
+
+    // From the jittered start under random actions, vehicles come in range of one another and
+    // leave it: the readings take both states.
+    let mut cfg = config(Approach::LeaderSenses, Some(vec![ObsPart::Neighbours]));
+    cfg.env.randomize_start = true;
+    let obs = named_obs(&cfg, 60);
+    let readings: Vec<f32> = obs
+        .iter()
+        .flat_map(|per_v| per_v[1].iter())
+        .filter(|(k, _)| k.ends_with("/neighbour_distance"))
+        .map(|(_, x)| *x)
+        .collect();
+    assert!(readings.iter().any(|x| *x < 0.0) && readings.iter().any(|x| *x == 0.0));
 }

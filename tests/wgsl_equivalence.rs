@@ -288,10 +288,14 @@ fn equivalent_with_parts(approach: u8, observation: ObservationKind, parts: Opti
     let nveh = cfg.num_vehicles();
     let p = cpu.params();
     let row = p.obs_row;
-    // The leader's last three extended elements in approach 2 (before the geofence's three, when
-    // it observes them): the circumcircle.
+    // The leader's last three extended elements in approach 2 (before the geofence's and the
+    // neighbours' three, when it observes them): the circumcircle.
     let circumcircle = if approach == 2 && cfg.has_part(ObsPart::Circumcircle) {
-        let end = p.obs_offset[0] + p.obs_dim[0] - 3 * usize::from(cfg.has_part(ObsPart::Geofence));
+        let after = [ObsPart::Geofence, ObsPart::Neighbours]
+            .iter()
+            .filter(|q| cfg.has_part(**q))
+            .count();
+        let end = p.obs_offset[0] + p.obs_dim[0] - 3 * after;
         end - 3..end
     } else {
         0..0
@@ -378,6 +382,18 @@ fn wgsl_equals_cpu_with_some_extended_parts() {
 fn wgsl_equals_cpu_with_the_geofence() {
     equivalent_with_parts(1, ObservationKind::Extended, Some(vec![ObsPart::Geofence]));
     equivalent_with_parts(2, ObservationKind::Extended, Some(ObsPart::ALL.to_vec()));
+}
+
+/// The neighbours part (every vehicle's nearest other vehicle in range) in the kernel as in the
+/// reference: approach 2 with it alone, approach 1 with every part.
+#[test]
+fn wgsl_equals_cpu_with_the_neighbours() {
+    equivalent_with_parts(
+        2,
+        ObservationKind::Extended,
+        Some(vec![ObsPart::Neighbours]),
+    );
+    equivalent_with_parts(1, ObservationKind::Extended, Some(ObsPart::ALL.to_vec()));
 }
 
 #[test]

@@ -44,6 +44,11 @@ pub struct Gains {
     pub influence: f32,
     /// Distance at which other vehicles start to push, m.
     pub vehicle_influence: f32,
+    /// Clearance the field keeps beyond an obstacle's surface and the vehicle's shell, m: the
+    /// paper's `d_safe` of 5 m, which the gains were tuned with. The controller's own setting,
+    /// not `reward.d_safe`, so that a recipe that reshapes the reward leaves the baseline as it
+    /// was tuned.
+    pub margin: f32,
 }
 
 impl Default for Gains {
@@ -58,6 +63,7 @@ impl Default for Gains {
             k_obstacle: 5.0,
             influence: 30.0,
             vehicle_influence: 20.0,
+            margin: 5.0,
         }
     }
 }
@@ -147,7 +153,7 @@ impl Baseline {
         let goal = dir;
         if senses {
             let margin = cfg.env.shell_radius
-                + cfg.reward.d_safe
+                + g.margin
                 + if v == 0 && cfg.approach == Approach::LeaderSenses {
                     formation_half_width(p)
                 } else {

@@ -198,12 +198,13 @@ pub struct GpuParams {
     pub d_safe_auv: f32,
     pub failure_share: f32,
     pub geofence_range: f32,
+    pub neighbour_range: f32,
 }
 
 /// Size of `GpuParams` in bytes (also the WGSL struct's size, checked by the naga test).
 pub const GPU_PARAMS_BYTES: usize = std::mem::size_of::<GpuParams>();
 const _: () =
-    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 10));
+    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 11));
 
 impl GpuParams {
     /// Packs the parameters; derived values (radians, φ = exp(−Δt/T), the delay law's mass) are
@@ -250,6 +251,7 @@ impl GpuParams {
         g.d_safe_auv = cfg.reward.auv_margin();
         g.failure_share = cfg.reward.failure_share;
         g.geofence_range = cfg.env.geofence_range;
+        g.neighbour_range = cfg.env.neighbour_range;
         g.w[..NUM_TERMS].copy_from_slice(&cfg.reward.weights());
         let c = &cfg.current;
         g.cur_speed_min = c.speed_range[0];

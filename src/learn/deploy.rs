@@ -297,6 +297,7 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
             ));
         }
         geofence(cfg, &mut o, own);
+        neighbours(cfg, &mut o);
         return o;
     }
     let f = &cfg.formation.followers[v - 1];
@@ -370,7 +371,31 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
         slots_bearing(&mut o);
     }
     geofence(cfg, &mut o, own);
+    neighbours(cfg, &mut o);
     o
+}
+
+/// The `neighbours` part's elements, after the geofence's.
+fn neighbours(cfg: &Config, o: &mut Vec<ObsElement>) {
+    if !cfg.has_part(ObsPart::Neighbours) {
+        return;
+    }
+    let range = cfg.env.neighbour_range;
+    let src = "acoustic ranging to the other vehicles: true relative positions, no delay";
+    o.push(el(
+        "neighbour_distance",
+        "1",
+        format!("(d − R) / R for the nearest other vehicle's centre distance d < R = {range} m, in [-1, 0); 0 when none is in range"),
+        src,
+    ));
+    for f in ["sin", "cos"] {
+        o.push(el(
+            format!("neighbour_bearing_{f}"),
+            "1",
+            format!("{f} of that vehicle's bearing from the heading (positive to port); 0 when none is in range"),
+            src,
+        ));
+    }
 }
 
 /// The `geofence` part's elements, last in every vehicle's observation.

@@ -204,7 +204,9 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
         0
     };
     let fence = 3 * usize::from(cfg.has_part(ObsPart::Geofence));
+    let near = 3 * usize::from(cfg.has_part(ObsPart::Neighbours));
     fence
+        + near
         + if v == 0 {
             let circle =
                 cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::Circumcircle);
@@ -1113,6 +1115,11 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
                 push(x);
             }
         }
+        if has(ObsPart::Neighbours) {
+            for x in nearest_vehicle(&row.veh, v, cfg.env.neighbour_range) {
+                push(x);
+            }
+        }
         debug_assert_eq!(i, p.obs_dim[v]);
     }
 }
@@ -1132,6 +1139,33 @@ pub fn geofence(size: f32, range: f32, x: f32, y: f32, psi: f32) -> [f32; 3] {
     }
     let b = wrap_pi(dir - psi);
     [d.clamp(0.0, range) / range, b.sin(), b.cos()]
+}
+
+/// The nearest other vehicle seen from vehicle `v` (true states: acoustic ranging measures the
+/// relative position): `[(d − range)/range, sin β, cos β]` with `d` the centre distance and `β`
+/// its bearing relative to `v`'s heading, or zeros when no other vehicle is closer than `range`.
+/// Ties go to the lower index. Twin: `nearest_vehicle`.
+pub fn nearest_vehicle(veh: &[VehicleState], v: usize, range: f32) -> [f32; 3] {
+    let me = veh[v];
+    let mut best = range;
+    let mut angle = None;
+    for (u, q) in veh.iter().enumerate() {
+        if u != v {
+            let (dx, dy) = (q[0] - me[0], q[1] - me[1]);
+            let d = (dx * dx + dy * dy).sqrt();
+            if d < best {
+                best = d;
+                angle = Some(dy.atan2(dx));
+            }
+        }
+    }
+    match angle {
+        Some(a) => {
+            let b = wrap_pi(a - me[2]);
+            [(best - range) / range, b.sin(), b.cos()]
+        }
+        None => [0.0; 3],
+    }
 }
 
 /// Uniform random actions in `[-1, 1]` for every row and vehicle at `step` (the random policy of

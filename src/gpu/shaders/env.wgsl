@@ -527,7 +527,7 @@ fn observe(key: Key, to_final: bool) {
     let nveh = params.nveh;
     let k = params.slots;
     // Bits of the extended observation's parts (ObsPart::bit): 1 obstacle bearings, 2 own rates,
-    // 4 heading difference, 8 circumcircle, 16 geofence; 0 = the paper observation.
+    // 4 heading difference, 8 circumcircle, 16 geofence, 32 neighbours; 0 = the paper observation.
     let parts = params.extended;
     let bearings = (parts & 1u) != 0u;
     let vd = params.v_desired;
@@ -594,7 +594,38 @@ fn observe(key: Key, to_final: bool) {
             push(g.y);
             push(g.z);
         }
+        if ((parts & 32u) != 0u) {
+            let n = nearest_vehicle(v, params.neighbour_range);
+            push(n.x);
+            push(n.y);
+            push(n.z);
+        }
     }
+}
+
+// The nearest other vehicle seen from vehicle v (true states): ((d - range)/range, sin b, cos b),
+// zeros when none is closer than range; ties to the lower index. Twin: `sim::env::nearest_vehicle`.
+fn nearest_vehicle(v: u32, range: f32) -> vec3<f32> {
+    var best = range;
+    var found = false;
+    var angle = 0.0;
+    for (var u = 0u; u < params.nveh; u++) {
+        if (u != v) {
+            let dx = veh[u].s[0] - veh[v].s[0];
+            let dy = veh[u].s[1] - veh[v].s[1];
+            let d = sqrt(dx * dx + dy * dy);
+            if (d < best) {
+                best = d;
+                angle = atan2(dy, dx);
+                found = true;
+            }
+        }
+    }
+    if (!found) {
+        return vec3<f32>(0.0, 0.0, 0.0);
+    }
+    let b = wrap_pi(angle - veh[v].s[2]);
+    return vec3<f32>((best - range) / range, sin(b), cos(b));
 }
 
 fn step_row(key: Key) {

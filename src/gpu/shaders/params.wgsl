@@ -83,4 +83,5 @@ struct Params {
     d_safe_auv: f32,
     failure_share: f32,
     geofence_range: f32,
+    neighbour_range: f32,
 }
