@@ -209,6 +209,35 @@ fn baseline_beats_doing_nothing_on_random_episodes() {
     assert!(m.obstacle_collision_rate.value < 0.1, "{m}");
 }
 
+/// The baseline keeps the margin its gains were tuned with: a recipe that widens the reward's
+/// `d_safe` (as approach 2's shipped one does) leaves its actions unchanged, and its own
+/// `Gains::margin` still moves them.
+#[test]
+fn baseline_keeps_its_own_margin_whatever_the_rewards_d_safe() {
+    use shoal::eval::baseline::Baseline;
+    use shoal::sim::env::BatchedEnv;
+    let mut cfg = Config::default();
+    cfg.approach = shoal::config::Approach::LeaderSenses;
+    // Actions over 150 decisions of 32 episodes, the baseline flying them, `margin` its own.
+    let fly = |cfg: &Config, margin: f32| {
+        let mut env = BatchedEnv::new(cfg, 32, 1).unwrap();
+        let mut b = Baseline::new(32, cfg.num_vehicles());
+        b.gains.margin = margin;
+        let mut all = Vec::new();
+        for _ in 0..150 {
+            let a = b.act(&env);
+            env.step(&a);
+            all.extend(a);
+        }
+        all
+    };
+    let tuned = fly(&cfg, 5.0);
+    let mut wide = cfg.clone();
+    wide.reward.d_safe = 10.0;
+    assert_eq!(fly(&wide, 5.0), tuned);
+    assert_ne!(fly(&cfg, 10.0), tuned);
+}
+
 fn random_policy(cfg: &Config, device: &Device) -> Policy {
     let dims = role_dims(cfg);
     Policy {
