@@ -1,7 +1,11 @@
 //! Where a policy's random episodes fail: flies `trainer eval`'s random episodes (the standard
 //! layout, the evaluation seed) with every episode recorded, and prints one line per failed
 //! episode — what ended it, which vehicle, how far the leader still was from the target, how far
-//! the target lies from the nearest corner — then counts by cause and vehicle.
+//! the target lies from the nearest corner — then counts by cause and vehicle. An obstacle
+//! collision also gets what stood around it at the last sample: the obstacles within sonar range
+//! of the vehicle that hit (`in_range`, surface distance ≤ `env.detection_range`), the surface gap
+//! from the obstacle it hit to the nearest other one (`gap_m`: a gate narrower than the formation
+//! is wide?), and in approach 2 the circumcircle's radius (`circle_r_m`, eq. 13); `-` elsewhere.
 //!
 //! `cargo run --release --example failure_anatomy -- POLICY [EPISODES] [SEED] [current]`
 //! (a bad argument or policy is one error line, exit code 2). The episodes are set up as
@@ -66,7 +70,11 @@ fn main() {
     let (recs, traces) = run(&req, &mut ctl).unwrap_or_else(|e| fail(e.to_string()));
     let shell = cfg.env.shell_radius;
     let mut counts = std::collections::BTreeMap::<String, u32>::new();
-    println!("episode cause vehicle t_s leader_to_target_m target_to_corner_m edge_m");
+    let r_det = cfg.env.detection_range;
+    let approach2 = cfg.approach == shoal::config::Approach::LeaderSenses;
+    println!(
+        "episode cause vehicle t_s leader_to_target_m target_to_corner_m edge_m in_range gap_m circle_r_m"
+    );
     for (i, (rec, tr)) in recs.iter().zip(&traces).enumerate() {
         if rec.success() {
             continue;
@@ -87,15 +95,39 @@ fn main() {
                 .min_by(|&a, &b| f(&last[a]).total_cmp(&f(&last[b])))
                 .unwrap_or(0)
         };
+        let present: Vec<[f32; 3]> = tr.obstacles.iter().copied().filter(|o| o[2] > 0.0).collect();
+        let surface = |o: &[f32; 3], s: &[f32; 6]| (o[0] - s[0]).hypot(o[1] - s[1]) - o[2];
+        let mut around = "- - -".to_string();
         let (cause, who, e) = if rec.events & event::OBSTACLE_COLLISION != 0 {
             let gap = |s: &[f32; 6]| {
-                tr.obstacles
+                present
                     .iter()
-                    .filter(|o| o[2] > 0.0)
-                    .map(|o| (o[0] - s[0]).hypot(o[1] - s[1]) - o[2] - shell)
+                    .map(|o| surface(o, s) - shell)
                     .fold(f32::INFINITY, f32::min)
             };
             let v = argmin(&gap);
+            let s = &last[v];
+            let in_range = present.iter().filter(|o| surface(o, s) <= r_det).count();
+            let hit = present
+                .iter()
+                .min_by(|a, b| surface(a, s).total_cmp(&surface(b, s)))
+                .expect("an obstacle collision has an obstacle");
+            let pair_gap = present
+                .iter()
+                .filter(|o| *o != hit)
+                .map(|o| (o[0] - hit[0]).hypot(o[1] - hit[1]) - o[2] - hit[2])
+                .fold(f32::INFINITY, f32::min);
+            let circle = if approach2 && last.len() == 3 {
+                let c = shoal::sim::geometry::circumcircle(
+                    (last[0][0], last[0][1]),
+                    (last[1][0], last[1][1]),
+                    (last[2][0], last[2][1]),
+                );
+                format!("{:.1}", c.r)
+            } else {
+                "-".to_string()
+            };
+            around = format!("{in_range} {pair_gap:.1} {circle}");
             ("obstacle", v, edge(&last[v]))
         } else if rec.events & event::AUV_COLLISION != 0 {
             ("auv", 9, edge(&last[0]))
@@ -114,7 +146,7 @@ fn main() {
         };
         *counts.entry(key).or_default() += 1;
         let t = tr.t.last().copied().unwrap_or(0.0);
-        println!("{i} {cause} {who} {t:.1} {to_target:.1} {corner:.1} {e:.1}");
+        println!("{i} {cause} {who} {t:.1} {to_target:.1} {corner:.1} {e:.1} {around}");
     }
     for (k, n) in &counts {
         println!("# {k}: {n}");

@@ -745,3 +745,74 @@ fn evidence_scripts_reject_a_bad_trainer_or_run_before_writing_anything() {
         );
     }
 }
+
+/// Runs `scripts/goals.py` with `args`; `None` (said on stderr) where the machine has no `python3`.
+fn goals(args: &[&str]) -> Option<std::process::Output> {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/goals.py");
+    let mut cmd = std::process::Command::new("python3");
+    cmd.arg(script).args(args);
+    output_unless_missing(cmd, script)
+}
+
+/// An `eval_across_seeds_<cond>.json` holding `per_seed` lists only, as `trainer eval` writes them.
+fn across_seeds(dir: &std::path::Path, cond: &str, metrics: &[(&str, &[f64])]) {
+    let across: serde_json::Map<String, serde_json::Value> = metrics
+        .iter()
+        .map(|(k, v)| (k.to_string(), serde_json::json!({ "per_seed": v })))
+        .collect();
+    let doc = serde_json::json!({ "across_seeds": across });
+    std::fs::write(
+        dir.join(format!("eval_across_seeds_{cond}.json")),
+        doc.to_string(),
+    )
+    .unwrap();
+}
+
+#[test]
+fn the_goals_table_judges_the_median_seed_against_each_line() {
+    let d = common::TempDir::new("goals");
+    // Success: median 0.975 ≥ 0.97 although one seed is below; collisions: median 0.012 > 0.01.
+    across_seeds(
+        &d,
+        "nominal",
+        &[
+            ("success_rate", &[0.96, 0.975, 0.99]),
+            ("collision_rate", &[0.005, 0.012, 0.03]),
+            ("formation_dist_rmse_m", &[0.9, 1.1, 0.8]),
+            ("formation_angle_rmse_deg", &[4.0, 6.0, 4.9]),
+            ("mean_rudder_rate_deg_s", &[3.0, 3.0, 5.0]),
+        ],
+    );
+    let Some(o) = goals(&["--a1", d.to_str().unwrap()]) else {
+        return;
+    };
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    let verdict = |goal: &str| {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(&format!("| {goal} |")))
+            .unwrap_or_else(|| panic!("no row {goal}: {out}"));
+        line.split('|').nth(4).unwrap().trim().to_string()
+    };
+    assert_eq!(verdict("success"), "**97.5 %** MET");
+    assert_eq!(verdict("collisions"), "**1.2 %** NOT MET");
+    assert_eq!(verdict("formation distance RMS"), "**0.90 m** MET");
+    assert_eq!(verdict("formation angle RMS"), "**4.90 °** MET");
+    assert_eq!(verdict("mean rudder rate"), "**3.00 °/s** MET");
+    // Conditions with no file are said to be unmeasured, not passed.
+    assert_eq!(verdict("success with current"), "not measured");
+    assert_eq!(verdict("time to 95 % validation success"), "not measured");
+}
+
+#[test]
+fn the_goals_table_names_a_missing_folder_or_key_in_one_line() {
+    let Some(o) = goals(&["--a1", "/nonexistent/results"]) else {
+        return;
+    };
+    assert_input_error(&o, &["goals.py", "--a1", "/nonexistent/results"]);
+    let d = common::TempDir::new("goals-key");
+    across_seeds(&d, "nominal", &[("success_rate", &[0.97, 0.98, 0.99])]);
+    let o = goals(&["--a1", d.to_str().unwrap()]).unwrap();
+    assert_input_error(&o, &["eval_across_seeds_nominal.json", "collision_rate"]);
+}

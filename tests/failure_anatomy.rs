@@ -49,3 +49,35 @@ fn the_shipped_policy_lists_each_failed_episode_and_counts_them() {
     assert!(out.starts_with("episode cause vehicle"), "{out}");
     assert_eq!(rows as u32, counted, "one row per counted failure: {out}");
 }
+
+#[test]
+fn an_obstacle_collision_row_says_what_stood_around_it() {
+    // 400 standard episodes of the shipped approach-2 policy hold a few obstacle collisions; every
+    // row, whatever its cause, has the header's ten columns.
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/policies/approach2");
+    let o = Command::new(example())
+        .args([shipped, "400"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8(o.stdout).unwrap();
+    let header: Vec<&str> = out.lines().next().unwrap().split(' ').collect();
+    assert_eq!(header.len(), 10, "{out}");
+    assert_eq!(&header[7..], ["in_range", "gap_m", "circle_r_m"]);
+    let mut obstacle_rows = 0;
+    for l in out.lines().skip(1).filter(|l| !l.starts_with('#')) {
+        let f: Vec<&str> = l.split(' ').collect();
+        assert_eq!(f.len(), 10, "{l}");
+        if f[1] == "obstacle" {
+            obstacle_rows += 1;
+            // The obstacle it hit is within sonar range of the vehicle that hit it.
+            let in_range: u32 = f[7].parse().unwrap();
+            assert!(in_range >= 1, "{l}");
+            let r: f32 = f[9].parse().unwrap();
+            assert!(r > 0.0, "{l}");
+        } else {
+            assert_eq!(&f[7..], ["-", "-", "-"], "{l}");
+        }
+    }
+    assert!(obstacle_rows > 0, "no obstacle collision to check: {out}");
+}
