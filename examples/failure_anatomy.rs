@@ -95,7 +95,12 @@ fn main() {
                 .min_by(|&a, &b| f(&last[a]).total_cmp(&f(&last[b])))
                 .unwrap_or(0)
         };
-        let present: Vec<[f32; 3]> = tr.obstacles.iter().copied().filter(|o| o[2] > 0.0).collect();
+        let present: Vec<[f32; 3]> = tr
+            .obstacles
+            .iter()
+            .copied()
+            .filter(|o| o[2] > 0.0)
+            .collect();
         let surface = |o: &[f32; 3], s: &[f32; 6]| (o[0] - s[0]).hypot(o[1] - s[1]) - o[2];
         let mut around = "- - -".to_string();
         let (cause, who, e) = if rec.events & event::OBSTACLE_COLLISION != 0 {
