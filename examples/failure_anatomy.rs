@@ -6,6 +6,8 @@
 //! of the vehicle that hit (`in_range`, surface distance ≤ `env.detection_range`), the surface gap
 //! from the obstacle it hit to the nearest other one (`gap_m`: a gate narrower than the formation
 //! is wide?), and in approach 2 the circumcircle's radius (`circle_r_m`, eq. 13); `-` elsewhere.
+//! Last, two `##` lines say where the pooled formation errors sit (see `concentration`): over the
+//! successful episodes only, and without the 5 % of episodes worst by each error.
 //!
 //! `cargo run --release --example failure_anatomy -- POLICY [EPISODES] [SEED] [current]`
 //! (a bad argument or policy is one error line, exit code 2). The episodes are set up as
@@ -155,5 +157,39 @@ fn main() {
     }
     for (k, n) in &counts {
         println!("# {k}: {n}");
+    }
+    concentration(&recs);
+}
+
+/// Where the pooled formation error sits: for distance and angle, `## METRIC pooled=… (trainer
+/// eval's RMS over every follower and decision after form-up) successful=… (the successful
+/// episodes only) trimmed5=… (without the 5 % of episodes worst by their own RMS of that metric)
+/// worst5_share=… (the share of the pooled squared error those episodes carry)`.
+fn concentration(recs: &[shoal::eval::EpisodeRecord]) {
+    let rms = |parts: &mut dyn Iterator<Item = (f64, u64)>| {
+        let (s, n) = parts.fold((0.0, 0u64), |(s, n), (a, b)| (s + a, n + b));
+        if n > 0 {
+            (s / n as f64).sqrt()
+        } else {
+            f64::NAN
+        }
+    };
+    for (name, pick) in [("dist_rms_m", 0usize), ("angle_rms_deg", 1)] {
+        let sq = |r: &shoal::eval::EpisodeRecord| {
+            let f = r.formation;
+            (if pick == 0 { f.0 } else { f.1 }, f.2)
+        };
+        let mut eps: Vec<(f64, u64)> = recs.iter().map(sq).filter(|p| p.1 > 0).collect();
+        let pooled = rms(&mut eps.iter().copied());
+        let successful = rms(&mut recs.iter().filter(|r| r.success()).map(sq));
+        // Worst first by the episode's own mean square; 5 % of the episodes, at least one.
+        eps.sort_by(|a, b| (b.0 / b.1 as f64).total_cmp(&(a.0 / a.1 as f64)));
+        let k = eps.len().div_ceil(20);
+        let trimmed = rms(&mut eps[k..].iter().copied());
+        let total: f64 = eps.iter().map(|p| p.0).sum();
+        let share = eps[..k].iter().map(|p| p.0).sum::<f64>() / total;
+        println!(
+            "## {name} pooled={pooled:.3} successful={successful:.3} trimmed5={trimmed:.3} worst5_share={share:.3}"
+        );
     }
 }

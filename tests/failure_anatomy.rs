@@ -81,3 +81,46 @@ fn an_obstacle_collision_row_says_what_stood_around_it() {
     }
     assert!(obstacle_rows > 0, "no obstacle collision to check: {out}");
 }
+
+#[test]
+fn the_error_concentration_pools_as_trainer_eval_and_trims_below_it() {
+    // The `##` lines' pooled RMS is `trainer eval`'s on the same episodes; the trimmed RMS drops the
+    // worst episodes, so it cannot exceed the pooled one, and those carry at least their 5 %.
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/policies/approach2");
+    let o = Command::new(example())
+        .args([shipped, "200"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8(o.stdout).unwrap();
+    let e = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["eval", "--policy", shipped, "--episodes", "200", "--json"])
+        .output()
+        .unwrap();
+    assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
+    let eval: serde_json::Value = serde_json::from_slice(&e.stdout).unwrap();
+    for (name, key) in [
+        ("dist_rms_m", "formation_dist_rmse_m"),
+        ("angle_rms_deg", "formation_angle_rmse_deg"),
+    ] {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(&format!("## {name} ")))
+            .unwrap_or_else(|| panic!("no {name} line: {out}"));
+        let field = |k: &str| -> f64 {
+            line.split(' ')
+                .find_map(|f| f.strip_prefix(&format!("{k}=")))
+                .unwrap_or_else(|| panic!("no {k} in {line}"))
+                .parse()
+                .unwrap()
+        };
+        let want = eval[key].as_f64().unwrap();
+        assert!(
+            (field("pooled") - want).abs() < 1e-3,
+            "{line} against {want}"
+        );
+        assert!(field("trimmed5") <= field("pooled"), "{line}");
+        assert!((0.05..=1.0).contains(&field("worst5_share")), "{line}");
+        assert!(field("successful") > 0.0, "{line}");
+    }
+}
