@@ -41,9 +41,13 @@ def per_seed(doc, path, key):
         vals = doc["across_seeds"][key]["per_seed"]
     except (KeyError, TypeError):
         fail(f"{path}: no across_seeds.{key}.per_seed")
-    if not vals or any(v is None for v in vals):
-        fail(f"{path}: across_seeds.{key}.per_seed is empty or holds null")
+    if not isinstance(vals, list) or not vals or not all(is_number(v) for v in vals):
+        fail(f"{path}: across_seeds.{key}.per_seed must be a non-empty list of numbers")
     return vals
+
+
+def is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def fmt(v, unit):
@@ -86,6 +90,8 @@ def minutes_to_95(d):
     for run in doc:
         first = run.get("first_95") if isinstance(run, dict) else None
         # A seed that never reached 95 % counts as never (infinitely late).
+        if first is not None and not (isinstance(first, dict) and is_number(first.get("minutes"))):
+            fail(f"{path}: first_95.minutes must be a number")
         out.append(float("inf") if first is None else float(first["minutes"]))
     return out
 
@@ -114,8 +120,8 @@ def better_than(d, cond, baseline_path, label):
         return f"| better than the baseline, {label} | every seed | – | not measured | {d} |"
     cells, every = [], True
     for key, name, lower in BETTER:
-        if base.get(key) is None:
-            fail(f"{baseline_path}: no {key}")
+        if not isinstance(base, dict) or not is_number(base.get(key)):
+            fail(f"{baseline_path}: {key} must be a number")
         vals = per_seed(doc, path, key)
         n = sum((v < base[key]) if lower else (v > base[key]) for v in vals)
         every &= n == len(vals)
@@ -141,22 +147,22 @@ def main():
     ap.add_argument("--a2", type=pathlib.Path)
     ap.add_argument("--a2-baseline", default="docs/results/a2_nominal_baseline.json")
     ap.add_argument("--a2-stress-baseline", default="docs/results/stress/a2_baseline.json")
+    ap.error = lambda msg: fail(msg)  # one error line, exit code 2, not argparse's usage block
     a = ap.parse_args()
     if a.a1 is None and a.a2 is None:
         fail("name --a1 DIR, --a2 DIR or both")
     for flag, d in (("--a1", a.a1), ("--a2", a.a2)):
         if d is not None and not d.is_dir():
             fail(f"{flag} {d}: not a folder")
-    print("| goal | line | per seed | median seed | files |")
-    print("|---|---|---|---|---|")
+    # Every row is read before anything is printed: bad input leaves no half table on stdout.
+    rows = ["| goal | line | per seed | median seed | files |", "|---|---|---|---|---|"]
     if a.a1 is not None:
-        print("| **approach 1** | | | | |")
-        for r in approach1(a.a1):
-            print(r)
+        rows.append("| **approach 1** | | | | |")
+        rows.extend(approach1(a.a1))
     if a.a2 is not None:
-        print("| **approach 2** | | | | |")
-        for r in approach2(a.a2, a.a2_baseline, a.a2_stress_baseline):
-            print(r)
+        rows.append("| **approach 2** | | | | |")
+        rows.extend(approach2(a.a2, a.a2_baseline, a.a2_stress_baseline))
+    print("\n".join(rows))
 
 
 if __name__ == "__main__":

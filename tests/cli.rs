@@ -815,4 +815,22 @@ fn the_goals_table_names_a_missing_folder_or_key_in_one_line() {
     across_seeds(&d, "nominal", &[("success_rate", &[0.97, 0.98, 0.99])]);
     let o = goals(&["--a1", d.to_str().unwrap()]).unwrap();
     assert_input_error(&o, &["eval_across_seeds_nominal.json", "collision_rate"]);
+    // Nothing of the table is printed before the error, and a value that is not a number is named.
+    assert!(
+        o.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    std::fs::write(
+        d.join("eval_across_seeds_nominal.json"),
+        r#"{"across_seeds": {"success_rate": {"per_seed": ["0.97"]}}}"#,
+    )
+    .unwrap();
+    let o = goals(&["--a1", d.to_str().unwrap()]).unwrap();
+    assert_input_error(
+        &o,
+        &["eval_across_seeds_nominal.json", "success_rate", "numbers"],
+    );
+    let o = goals(&["--a3", "x"]).unwrap();
+    assert_input_error(&o, &["goals.py", "--a3"]);
 }
