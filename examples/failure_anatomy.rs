@@ -7,7 +7,8 @@
 //! from the obstacle it hit to the nearest other one (`gap_m`: a gate narrower than the formation
 //! is wide?), and in approach 2 the circumcircle's radius (`circle_r_m`, eq. 13); `-` elsewhere.
 //! Last, two `##` lines say where the pooled formation errors sit (see `concentration`): over the
-//! successful episodes only, and without the 5 % of episodes worst by each error.
+//! successful episodes only, and without the 5 % of episodes worst by each error; a third splits
+//! the angle error by whether the leader held its heading (see `by_leader_turn`).
 //!
 //! `cargo run --release --example failure_anatomy -- POLICY [EPISODES] [SEED] [current]`
 //! (a bad argument or policy is one error line, exit code 2). The episodes are set up as
@@ -159,6 +160,7 @@ fn main() {
         println!("# {k}: {n}");
     }
     concentration(&recs);
+    by_leader_turn(&traces);
 }
 
 /// Where the pooled formation error sits: for distance and angle, `## METRIC pooled=… (trainer
@@ -192,4 +194,48 @@ fn concentration(recs: &[shoal::eval::EpisodeRecord]) {
             "## {name} pooled={pooled:.3} successful={successful:.3} trimmed5={trimmed:.3} worst5_share={share:.3}"
         );
     }
+}
+
+/// Splits the followers' bearing errors (after form-up) by what the leader was doing: `steady`
+/// where its heading stayed within ±`STEADY_DEG` of the present one over the last `STEADY_S`,
+/// `turning` elsewhere. `## angle_by_leader_turn steady_share=… steady_rms_deg=… turning_rms_deg=…`.
+fn by_leader_turn(traces: &[shoal::eval::Trace]) {
+    const STEADY_DEG: f32 = 5.0;
+    const STEADY_S: f32 = 30.0;
+    let (mut steady, mut turning) = ((0.0f64, 0u64), (0.0f64, 0u64));
+    for tr in traces {
+        for (i, &t) in tr.t.iter().enumerate() {
+            if t < shoal::eval::FORM_UP_S || i >= tr.formation_error.len() {
+                continue;
+            }
+            let psi = tr.veh[i][0][2];
+            let held = (0..i)
+                .rev()
+                .take_while(|&j| tr.t[j] >= t - STEADY_S)
+                .all(|j| {
+                    let d = (tr.veh[j][0][2] - psi)
+                        .sin()
+                        .atan2((tr.veh[j][0][2] - psi).cos());
+                    d.abs().to_degrees() <= STEADY_DEG
+                });
+            let bin = if held { &mut steady } else { &mut turning };
+            for e in &tr.formation_error[i] {
+                bin.0 += (e[1] as f64).powi(2);
+                bin.1 += 1;
+            }
+        }
+    }
+    let rms = |(s, n): (f64, u64)| {
+        if n > 0 {
+            (s / n as f64).sqrt()
+        } else {
+            f64::NAN
+        }
+    };
+    let share = steady.1 as f64 / (steady.1 + turning.1).max(1) as f64;
+    println!(
+        "## angle_by_leader_turn steady_share={share:.3} steady_rms_deg={:.3} turning_rms_deg={:.3}",
+        rms(steady),
+        rms(turning)
+    );
 }

@@ -123,4 +123,27 @@ fn the_error_concentration_pools_as_trainer_eval_and_trims_below_it() {
         assert!((0.05..=1.0).contains(&field("worst5_share")), "{line}");
         assert!(field("successful") > 0.0, "{line}");
     }
+    // The split by the leader's turning covers the same samples: its two parts, weighted by their
+    // shares, give back the pooled angle RMS.
+    let field = |line: &str, k: &str| -> f64 {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(&format!("## {line} ")))
+            .unwrap_or_else(|| panic!("no {line} line: {out}"));
+        line.split(' ')
+            .find_map(|f| f.strip_prefix(&format!("{k}=")))
+            .unwrap_or_else(|| panic!("no {k} in {line}"))
+            .parse()
+            .unwrap()
+    };
+    let share = field("angle_by_leader_turn", "steady_share");
+    assert!(share > 0.0 && share < 1.0, "{out}");
+    let steady = field("angle_by_leader_turn", "steady_rms_deg");
+    let turning = field("angle_by_leader_turn", "turning_rms_deg");
+    let pooled = (share * steady * steady + (1.0 - share) * turning * turning).sqrt();
+    let want = eval["formation_angle_rmse_deg"].as_f64().unwrap();
+    assert!(
+        (pooled - want).abs() < 0.05,
+        "{pooled} against {want}: {out}"
+    );
 }
