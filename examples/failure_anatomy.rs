@@ -10,7 +10,8 @@
 //! successful episodes only, and without the 5 % of episodes worst by each error; a third splits
 //! the angle error by whether the leader held its heading (see `by_leader_turn`).
 //!
-//! `cargo run --release --example failure_anatomy -- POLICY [EPISODES] [SEED] [current]`
+//! `cargo run --release --example failure_anatomy -- POLICY [EPISODES] [SEED] [current] [--baseline]`
+//! (`--baseline`: the classical controller flies the same episodes, POLICY's config, instead)
 //! (a bad argument or policy is one error line, exit code 2). The episodes are set up as
 //! `trainer eval` sets them (its conditions, not the training config's); keep the two alike.
 use std::path::PathBuf;
@@ -21,9 +22,11 @@ use shoal::learn::policy::load_as;
 use shoal::sim::env::event;
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let baseline = args.iter().any(|a| a == "--baseline");
+    args.retain(|a| a != "--baseline");
     let Some(dir) = args.first() else {
-        eprintln!("usage: failure_anatomy POLICY [EPISODES] [SEED] [current]");
+        eprintln!("usage: failure_anatomy POLICY [EPISODES] [SEED] [current] [--baseline]");
         std::process::exit(2);
     };
     let fail = |msg: String| -> ! {
@@ -69,7 +72,11 @@ fn main() {
         record: episodes,
         wgsl: None,
     };
-    let mut ctl = Controller::Policy(&policy, device.clone());
+    let mut ctl = if baseline {
+        Controller::Baseline
+    } else {
+        Controller::Policy(&policy, device.clone())
+    };
     let (recs, traces) = run(&req, &mut ctl).unwrap_or_else(|e| fail(e.to_string()));
     let shell = cfg.env.shell_radius;
     let mut counts = std::collections::BTreeMap::<String, u32>::new();

@@ -147,3 +147,45 @@ fn the_error_concentration_pools_as_trainer_eval_and_trims_below_it() {
         "{pooled} against {want}: {out}"
     );
 }
+
+#[test]
+fn with_baseline_the_classical_controller_flies_the_same_episodes() {
+    // `--baseline` flies `trainer eval --baseline`'s episodes on the policy's config: the pooled
+    // angle RMS is the one trainer reports for the baseline, not the policy's.
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/policies/approach2");
+    let pooled = |args: &[&str]| -> f64 {
+        let o = Command::new(example()).args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let out = String::from_utf8(o.stdout).unwrap();
+        out.lines()
+            .find_map(|l| l.strip_prefix("## angle_rms_deg pooled="))
+            .and_then(|l| l.split(' ').next())
+            .unwrap_or_else(|| panic!("no angle line: {out}"))
+            .parse()
+            .unwrap()
+    };
+    let eval = |extra: &[&str]| -> f64 {
+        let e = Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(["eval", "--episodes", "100", "--json"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&e.stdout).unwrap();
+        v["formation_angle_rmse_deg"].as_f64().unwrap()
+    };
+    let base = pooled(&[shipped, "100", "20261212", "--baseline"]);
+    let learned = pooled(&[shipped, "100"]);
+    assert!(
+        (base - eval(&["--baseline", "--approach", "2"])).abs() < 1e-3,
+        "{base}"
+    );
+    assert!(
+        (learned - eval(&["--policy", shipped])).abs() < 1e-3,
+        "{learned}"
+    );
+    assert!(
+        (base - learned).abs() > 0.1,
+        "the same numbers: {base} {learned}"
+    );
+}
