@@ -96,17 +96,32 @@ def minutes_to_95(d):
     return out
 
 
+# Each approach's metric goals: (label, condition, key, unit, line, lower is better).
+GOALS = {
+    1: [("success", "nominal", "success_rate", "%", 0.97, False),
+        ("collisions", "nominal", "collision_rate", "%", 0.01, True),
+        ("formation distance RMS", "nominal", "formation_dist_rmse_m", "m", 1.0, True),
+        ("formation angle RMS", "nominal", "formation_angle_rmse_deg", "°", 5.0, True),
+        ("obstacle-free distance RMS", "obstacle_free", "formation_dist_rmse_m", "m", 0.5, True),
+        ("obstacle-free angle RMS", "obstacle_free", "formation_angle_rmse_deg", "°", 2.0, True),
+        ("success with current", "current", "success_rate", "%", 0.95, False),
+        ("mean rudder rate", "nominal", "mean_rudder_rate_deg_s", "°/s", 4.0, True)],
+    2: [("success", "nominal", "success_rate", "%", 0.95, False),
+        ("collisions", "nominal", "collision_rate", "%", 0.02, True),
+        ("formation distance RMS", "nominal", "formation_dist_rmse_m", "m", 2.0, True),
+        ("formation angle RMS", "nominal", "formation_angle_rmse_deg", "°", 8.0, True),
+        ("success with current", "current", "success_rate", "%", 0.93, False)],
+}
+
+
+def metric_rows(d, approach):
+    for label, cond, key, unit, line, lower in GOALS[approach]:
+        yield row(label, metric(d, cond, key), unit, line, lower, str(d))
+
+
 def approach1(d):
-    src = str(d)
-    yield row("success", metric(d, "nominal", "success_rate"), "%", 0.97, False, src)
-    yield row("collisions", metric(d, "nominal", "collision_rate"), "%", 0.01, True, src)
-    yield row("formation distance RMS", metric(d, "nominal", "formation_dist_rmse_m"), "m", 1.0, True, src)
-    yield row("formation angle RMS", metric(d, "nominal", "formation_angle_rmse_deg"), "°", 5.0, True, src)
-    yield row("obstacle-free distance RMS", metric(d, "obstacle_free", "formation_dist_rmse_m"), "m", 0.5, True, src)
-    yield row("obstacle-free angle RMS", metric(d, "obstacle_free", "formation_angle_rmse_deg"), "°", 2.0, True, src)
-    yield row("success with current", metric(d, "current", "success_rate"), "%", 0.95, False, src)
-    yield row("mean rudder rate", metric(d, "nominal", "mean_rudder_rate_deg_s"), "°/s", 4.0, True, src)
-    yield row("time to 95 % validation success", minutes_to_95(d), "min", 10.0, True, f"{src}/validation_stats.json")
+    yield from metric_rows(d, 1)
+    yield row("time to 95 % validation success", minutes_to_95(d), "min", 10.0, True, f"{d}/validation_stats.json")
 
 
 BETTER = [("success_rate", "success", False), ("collision_rate", "collisions", True),
@@ -131,12 +146,7 @@ def better_than(d, cond, baseline_path, label):
 
 
 def approach2(d, base_nominal, base_stress):
-    src = str(d)
-    yield row("success", metric(d, "nominal", "success_rate"), "%", 0.95, False, src)
-    yield row("collisions", metric(d, "nominal", "collision_rate"), "%", 0.02, True, src)
-    yield row("formation distance RMS", metric(d, "nominal", "formation_dist_rmse_m"), "m", 2.0, True, src)
-    yield row("formation angle RMS", metric(d, "nominal", "formation_angle_rmse_deg"), "°", 8.0, True, src)
-    yield row("success with current", metric(d, "current", "success_rate"), "%", 0.93, False, src)
+    yield from metric_rows(d, 2)
     yield better_than(d, "nominal", base_nominal, "random episodes")
     yield better_than(d, "stress", base_stress, "stress registry")
 
