@@ -291,6 +291,12 @@ pub enum ObsPart {
     /// 0 when none is in range, and its bearing (sin, cos), 0 when none. Not among the
     /// default parts: name it in `extended_parts`.
     Neighbours,
+    /// Approach 2's followers: the obstacle nearest to the follower among those inside the
+    /// leader's sonar range, relayed by the leader (true relative geometry, as for the sonar) —
+    /// `(d_surface − r_det)/r_det ∈ [-1, 0]` and its centre's bearing (sin, cos), zeros when none
+    /// of the leader's obstacles lies within `r_det` of the follower. Adds nothing in approach 1
+    /// (every follower senses). Not among the default parts: name it in `extended_parts`.
+    RelayedObstacle,
 }
 
 impl ObsPart {
@@ -303,13 +309,14 @@ impl ObsPart {
     ];
 
     /// Every part, in the order the observation holds them.
-    pub const ALL: [ObsPart; 6] = [
+    pub const ALL: [ObsPart; 7] = [
         ObsPart::ObstacleBearings,
         ObsPart::OwnRates,
         ObsPart::HeadingDifference,
         ObsPart::Circumcircle,
         ObsPart::Geofence,
         ObsPart::Neighbours,
+        ObsPart::RelayedObstacle,
     ];
 
     /// Its bit in [`Config::obs_parts`] (the WGSL kernel's `params.extended`).
@@ -321,6 +328,7 @@ impl ObsPart {
             ObsPart::Circumcircle => 8,
             ObsPart::Geofence => 16,
             ObsPart::Neighbours => 32,
+            ObsPart::RelayedObstacle => 64,
         }
     }
 }
@@ -368,7 +376,7 @@ pub struct Config {
     pub observation: ObservationKind,
     /// With `observation = "extended"`: which of its additions it holds, any of
     /// `obstacle_bearings`, `own_rates`, `heading_difference`, `circumcircle`, `geofence`,
-    /// `neighbours` (default: the first four)
+    /// `neighbours`, `relayed_obstacle` (default: the first four)
     #[serde(skip_serializing_if = "Option::is_none")]
     pub extended_parts: Option<Vec<ObsPart>>,
     /// Number of formations stepped together (default: 4096)

@@ -90,10 +90,15 @@ fn each_part_set_observes_exactly_the_full_observations_elements_of_those_parts(
             // the approach has them (the circumcircle only in approach 2).
             if set.is_empty() {
                 assert_eq!(added, 0, "{approach:?}: no parts, no additions");
-            } else if set != [ObsPart::Circumcircle] || approach == Approach::LeaderSenses {
+            } else if approach == Approach::LeaderSenses
+                || (set != [ObsPart::Circumcircle] && set != [ObsPart::RelayedObstacle])
+            {
                 assert!(added > 0, "{approach:?} {set:?} adds nothing");
             } else {
-                assert_eq!(added, 0, "approach 1 has no circumcircle");
+                assert_eq!(
+                    added, 0,
+                    "approach 1 has no circumcircle and no relayed obstacle"
+                );
             }
         }
     }
@@ -242,4 +247,97 @@ fn the_neighbours_part_reads_the_nearest_other_vehicle_in_range() {
         .map(|(_, x)| *x)
         .collect();
     assert!(readings.iter().any(|x| *x < 0.0) && readings.iter().any(|x| *x == 0.0));
+}
+
+/// The relayed-obstacle part gives each of approach 2's followers the obstacle whose surface is
+/// nearest to it among those inside the leader's sonar range: `(d_s − r_det)/r_det` and the
+/// centre's bearing from the follower's heading, positive to port; zeros when none of the
+/// leader's obstacles lies within `r_det` of the follower, and nothing the leader cannot see. It
+/// is the last three elements of each follower's observation, after the neighbours'; the leader
+/// and approach 1 add nothing.
+#[test]
+fn the_relayed_obstacle_part_reads_the_leaders_obstacle_nearest_to_the_follower() {
+    use shoal::sim::env::{observe, relayed_obstacle};
+    use shoal::sim::rng::Key;
+    use std::f32::consts::FRAC_PI_2;
+    let close = |a: [f32; 3], b: [f32; 3]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-5);
+    let at = |x: f32, y: f32, psi: f32| [x, y, psi, 0.0, 0.0, 0.0];
+    let r = 40.0;
+    let leader = at(100.0, 100.0, 0.0);
+    let follower = at(80.0, 80.0, 0.0);
+    // Obstacle A (radius 5) 30 m north of the follower; obstacle B (radius 5) 10 m east of it.
+    // Both lie about 17 m of surface from the leader.
+    let a = [80.0, 110.0, 5.0];
+    let b = [90.0, 80.0, 5.0];
+    let far_leader = at(150.0, 135.0, 0.0);
+    // From the follower heading east, A is 25 m of surface away, straight to port.
+    assert!(close(
+        relayed_obstacle(&[a], &leader, &follower, r),
+        [(25.0 - r) / r, 1.0, 0.0]
+    ));
+    // B alone lies within the follower's range but not the leader's: nothing is relayed.
+    let leader_far_from_b = at(90.0, 150.0, 0.0);
+    assert_eq!(
+        relayed_obstacle(&[b], &leader_far_from_b, &follower, r),
+        [0.0; 3]
+    );
+    // With both in the leader's range, the nearer to the follower (B, 5 m of surface, ahead).
+    assert!(close(
+        relayed_obstacle(&[a, b], &leader, &follower, r),
+        [(5.0 - r) / r, 0.0, 1.0]
+    ));
+    // Absent slots (radius 0) are skipped; an obstacle out of the follower's range is not relayed.
+    assert_eq!(
+        relayed_obstacle(&[[80.0, 110.0, 0.0]], &leader, &follower, r),
+        [0.0; 3]
+    );
+    assert_eq!(
+        relayed_obstacle(&[[140.0, 135.0, 5.0]], &far_leader, &follower, r),
+        [0.0; 3]
+    );
+    // The follower heading north sees A dead ahead; inside an obstacle the distance is -1.
+    let north = at(80.0, 80.0, FRAC_PI_2);
+    assert!(close(
+        relayed_obstacle(&[a], &leader, &north, r),
+        [(25.0 - r) / r, 0.0, 1.0]
+    ));
+    assert!(close(
+        relayed_obstacle(&[[80.0, 82.0, 5.0]], &leader, &follower, r),
+        [-1.0, 1.0, 0.0]
+    ));
+
+    for approach in [Approach::AllSense, Approach::LeaderSenses] {
+        let mut cfg = config(
+            approach,
+            Some(vec![ObsPart::Neighbours, ObsPart::RelayedObstacle]),
+        );
+        cfg.delay.enabled = false;
+        let env = BatchedEnv::new(&cfg, 1, 1).unwrap();
+        let p = env.params();
+        let mut row = env.rows()[0].clone();
+        row.veh = vec![leader, follower, at(60.0, 120.0, 0.0)];
+        row.obstacles.iter_mut().for_each(|o| *o = [0.0; 3]);
+        row.obstacles[0] = a;
+        row.obstacles[1] = b;
+        let mut obs = vec![0.0; p.obs_row];
+        observe(p, Key::new(cfg.seed, 0, 0), &row, &mut obs);
+        let names = observation(&cfg, 1);
+        if approach == Approach::AllSense {
+            assert_eq!(names[names.len() - 3].name, "neighbour_distance");
+            continue;
+        }
+        for v in 1..p.nveh {
+            let end = p.obs_offset[v] + p.obs_dim[v];
+            let got = [obs[end - 3], obs[end - 2], obs[end - 1]];
+            let want = relayed_obstacle(&row.obstacles, &row.veh[0], &row.veh[v], r);
+            assert_eq!(got, want, "vehicle {v}");
+            assert!(got[0] < 0.0, "vehicle {v}: an obstacle in range");
+        }
+        assert_eq!(names[names.len() - 3].name, "relayed_obstacle_distance");
+        assert_eq!(names[names.len() - 6].name, "neighbour_distance");
+        assert_eq!(
+            observation(&cfg, 0).last().unwrap().name,
+            "neighbour_bearing_cos"
+        );
+    }
 }

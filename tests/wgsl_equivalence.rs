@@ -396,6 +396,22 @@ fn wgsl_equals_cpu_with_the_neighbours() {
     equivalent_with_parts(1, ObservationKind::Extended, Some(ObsPart::ALL.to_vec()));
 }
 
+/// The relayed-obstacle part (approach 2's followers: the nearest of the leader's obstacles) in
+/// the kernel as in the reference: with it alone, and beside the neighbours.
+#[test]
+fn wgsl_equals_cpu_with_the_relayed_obstacle() {
+    equivalent_with_parts(
+        2,
+        ObservationKind::Extended,
+        Some(vec![ObsPart::RelayedObstacle]),
+    );
+    equivalent_with_parts(
+        2,
+        ObservationKind::Extended,
+        Some(vec![ObsPart::Neighbours, ObsPart::RelayedObstacle]),
+    );
+}
+
 #[test]
 fn batch_past_the_storage_binding_limit_is_refused_with_what_to_change() {
     let Some(dev) = test_adapter("batch_past_the_storage_binding_limit") else {

@@ -372,6 +372,24 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
     }
     geofence(cfg, &mut o, own);
     neighbours(cfg, &mut o);
+    if !senses && cfg.has_part(ObsPart::RelayedObstacle) {
+        let r_det = cfg.env.detection_range;
+        let src = "the obstacles in the leader's sonar range, relayed by the leader: true relative geometry, as for the sonar";
+        o.push(el(
+            "relayed_obstacle_distance",
+            "1",
+            format!("(d_s − r_det) / r_det, d_s the surface distance of the nearest of the leader's obstacles (r_det = {r_det} m), in [-1, 0]; 0 when none lies within r_det"),
+            src,
+        ));
+        for f in ["sin", "cos"] {
+            o.push(el(
+                format!("relayed_obstacle_bearing_{f}"),
+                "1",
+                format!("{f} of that obstacle centre's bearing from the heading (positive to port); 0 when none"),
+                src,
+            ));
+        }
+    }
     o
 }
 

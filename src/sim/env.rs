@@ -205,8 +205,12 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     };
     let fence = 3 * usize::from(cfg.has_part(ObsPart::Geofence));
     let near = 3 * usize::from(cfg.has_part(ObsPart::Neighbours));
+    let relayed = 3 * usize::from(
+        v > 0 && cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::RelayedObstacle),
+    );
     fence
         + near
+        + relayed
         + if v == 0 {
             let circle =
                 cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::Circumcircle);
@@ -1120,6 +1124,11 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
                 push(x);
             }
         }
+        if !senses && has(ObsPart::RelayedObstacle) {
+            for x in relayed_obstacle(&row.obstacles, &row.veh[0], truth, r_det) {
+                push(x);
+            }
+        }
         debug_assert_eq!(i, p.obs_dim[v]);
     }
 }
@@ -1166,6 +1175,39 @@ pub fn nearest_vehicle(veh: &[VehicleState], v: usize, range: f32) -> [f32; 3] {
         }
         None => [0.0; 3],
     }
+}
+
+/// The obstacle the leader relays to a follower: among the obstacles whose surface lies within
+/// `r_det` of the leader's true position, the one whose surface is nearest to the follower at
+/// `me`, as a sonar slot of the follower — `[(d_s − r_det)/r_det, sin β, cos β]` with `d_s` the
+/// surface distance (0 inside) and `β` the centre's bearing from the follower's heading — or zeros
+/// when none of them lies within `r_det` of the follower. True relative geometry, as for the
+/// sonar; ties go to the lower index. Twin: `relayed_obstacle`.
+pub fn relayed_obstacle(
+    obstacles: &[[f32; 3]],
+    leader: &VehicleState,
+    me: &VehicleState,
+    r_det: f32,
+) -> [f32; 3] {
+    let mut best = f32::INFINITY;
+    let mut out = [0.0; 3];
+    for o in obstacles {
+        if o[2] <= 0.0 {
+            continue;
+        }
+        let (lx, ly) = (o[0] - leader[0], o[1] - leader[1]);
+        if ((lx * lx + ly * ly).sqrt() - o[2]).max(0.0) > r_det {
+            continue;
+        }
+        let (dx, dy) = (o[0] - me[0], o[1] - me[1]);
+        let surface = ((dx * dx + dy * dy).sqrt() - o[2]).max(0.0);
+        if surface <= r_det && surface < best {
+            best = surface;
+            let b = relative_bearing(me[0], me[1], me[2], o[0], o[1]);
+            out = [(surface - r_det) / r_det, b.sin(), b.cos()];
+        }
+    }
+    out
 }
 
 /// Uniform random actions in `[-1, 1]` for every row and vehicle at `step` (the random policy of

@@ -527,7 +527,8 @@ fn observe(key: Key, to_final: bool) {
     let nveh = params.nveh;
     let k = params.slots;
     // Bits of the extended observation's parts (ObsPart::bit): 1 obstacle bearings, 2 own rates,
-    // 4 heading difference, 8 circumcircle, 16 geofence, 32 neighbours; 0 = the paper observation.
+    // 4 heading difference, 8 circumcircle, 16 geofence, 32 neighbours, 64 relayed obstacle (approach
+    // 2's followers); 0 = the paper observation.
     let parts = params.extended;
     let bearings = (parts & 1u) != 0u;
     let vd = params.v_desired;
@@ -600,7 +601,43 @@ fn observe(key: Key, to_final: bool) {
             push(n.y);
             push(n.z);
         }
+        if (!senses && (parts & 64u) != 0u) {
+            let q = relayed_obstacle(v);
+            push(q.x);
+            push(q.y);
+            push(q.z);
+        }
     }
+}
+
+// The obstacle the leader relays to follower v: among those whose surface lies within r_det of
+// the leader, the one whose surface is nearest to v, as v's sonar slot ((d_s - r_det)/r_det,
+// sin b, cos b); zeros when none lies within r_det of v; ties to the lower index (true states).
+// Twin: `sim::env::relayed_obstacle`.
+fn relayed_obstacle(v: u32) -> vec3<f32> {
+    let r_det = params.r_det;
+    var best = 3.0e38;
+    var out = vec3<f32>(0.0, 0.0, 0.0);
+    for (var j = 0u; j < params.nobs; j++) {
+        let o = obstacle(j);
+        if (o.z <= 0.0) {
+            continue;
+        }
+        let lx = o.x - veh[0].s[0];
+        let ly = o.y - veh[0].s[1];
+        if (max(sqrt(lx * lx + ly * ly) - o.z, 0.0) > r_det) {
+            continue;
+        }
+        let dx = o.x - veh[v].s[0];
+        let dy = o.y - veh[v].s[1];
+        let surface = max(sqrt(dx * dx + dy * dy) - o.z, 0.0);
+        if (surface <= r_det && surface < best) {
+            best = surface;
+            let b = relative_bearing(veh[v].s[0], veh[v].s[1], veh[v].s[2], o.x, o.y);
+            out = vec3<f32>((surface - r_det) / r_det, sin(b), cos(b));
+        }
+    }
+    return out;
 }
 
 // The nearest other vehicle seen from vehicle v (true states): ((d - range)/range, sin b, cos b),
