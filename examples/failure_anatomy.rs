@@ -62,7 +62,7 @@ fn main() {
     cfg.current.fraction = 1.0;
     cfg.delay.enabled = false;
     cfg.nav_error.enabled = false;
-    cfg.obstacles = shoal::config::ObstacleConfig::default();
+    cfg.to_standard_episodes();
     let size = cfg.env.arena_size;
     let req = Request {
         cfg: &cfg,

@@ -624,6 +624,11 @@ pub struct EnvConfig {
     pub randomize_start: bool,
     /// With `randomize_start`: each follower starts within ± this of its slot on both axes, m (default: 5.0)
     pub start_jitter: f32,
+    /// With `randomize_start`: the share of episodes whose followers start within
+    /// ± `displaced_jitter` of their slots instead of ± `start_jitter` (default: 0.0)
+    pub displaced_fraction: f32,
+    /// With `displaced_fraction`: the displaced followers' start box, ± m on both axes (default: 40.0)
+    pub displaced_jitter: f32,
     /// With the extended part `geofence`: the distance to the arena's edge at which its reading
     /// saturates, m (default: 100.0)
     pub geofence_range: f32,
@@ -646,6 +651,8 @@ impl Default for EnvConfig {
             desired_speed: 1.5,
             randomize_start: false,
             start_jitter: 5.0,
+            displaced_fraction: 0.0,
+            displaced_jitter: 40.0,
             geofence_range: 100.0,
             neighbour_range: 20.0,
         }
@@ -979,6 +986,18 @@ impl Config {
             e.arena_size as f64,
         )?;
         range("env.start_jitter", e.start_jitter as f64, 0.0, 50.0)?;
+        range(
+            "env.displaced_fraction",
+            e.displaced_fraction as f64,
+            0.0,
+            1.0,
+        )?;
+        range(
+            "env.displaced_jitter",
+            e.displaced_jitter as f64,
+            0.0,
+            100.0,
+        )?;
         range("obstacles.count", o.count as f64, 0.0, MAX_OBSTACLES as f64)?;
         range(
             "obstacles.radius_min",
@@ -1248,6 +1267,14 @@ impl Config {
                 .iter()
                 .fold(0, |m, p| m | p.bit()),
         }
+    }
+
+    /// Turns a training config into the random episodes every recipe is measured on (`trainer
+    /// eval`, `examples/failure_anatomy`): the standard obstacle layout (six of 14 m, two on the
+    /// path) and no displaced starts, whatever variety the recipe trained on.
+    pub fn to_standard_episodes(&mut self) {
+        self.obstacles = ObstacleConfig::default();
+        self.env.displaced_fraction = 0.0;
     }
 
     /// Whether the observation holds `part`.

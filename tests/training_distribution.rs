@@ -44,6 +44,71 @@ fn current_acts_in_its_fraction_of_episodes_and_still_water_stays_still() {
     assert!(env.rows().iter().all(|r| r.current[2] == 1.0));
 }
 
+/// The largest offset of any follower from its slot at reset, on either axis (the slot placed
+/// from the follower's parent and the leader's start heading, as the reset does).
+fn start_offset(p: &shoal::sim::env::EnvParams, row: &shoal::sim::env::RowState) -> f32 {
+    let heading = row.veh[0][2];
+    let mut worst = 0.0f32;
+    for v in 1..p.nveh {
+        let par = row.veh[p.parent[v]];
+        let bearing = heading + p.desired_angle[v];
+        let dx = row.veh[v][0] - (par[0] + p.desired_dist[v] * bearing.cos());
+        let dy = row.veh[v][1] - (par[1] + p.desired_dist[v] * bearing.sin());
+        worst = worst.max(dx.abs()).max(dy.abs());
+    }
+    worst
+}
+
+#[test]
+fn displaced_starts_take_their_fraction_of_episodes_within_their_box() {
+    let mut cfg = Config::default();
+    cfg.env.randomize_start = true;
+    cfg.env.displaced_fraction = 0.25;
+    cfg.env.displaced_jitter = 30.0;
+    let env = BatchedEnv::new(&cfg, N, 0).unwrap();
+    let offsets: Vec<f32> = env
+        .rows()
+        .iter()
+        .map(|r| start_offset(env.params(), r))
+        .collect();
+    // Within the box, with a little room for f32 rounding of the slot.
+    assert!(offsets.iter().all(|o| *o <= 30.0 + 1e-3), "outside the box");
+    // A displaced formation has both followers' offsets uniform on ±30 m: all four within 5 m
+    // with chance (1/6)^4 < 0.1 %, so the share beyond 5 m is the fraction, to sampling error.
+    let share = offsets.iter().filter(|o| **o > 5.0 + 1e-3).count() as f64 / N as f64;
+    assert!((share - 0.25).abs() < 0.03, "share displaced {share}");
+    // The fraction 0 (the default) keeps every follower within start_jitter of its slot, and
+    // leaves every other draw of the episode as it was.
+    let mut plain = cfg.clone();
+    plain.env.displaced_fraction = 0.0;
+    let env0 = BatchedEnv::new(&plain, N, 0).unwrap();
+    assert!(
+        env0.rows()
+            .iter()
+            .all(|r| start_offset(env0.params(), r) <= 5.0 + 1e-3)
+    );
+    for (a, b) in env.rows().iter().zip(env0.rows()) {
+        assert_eq!(a.veh[0], b.veh[0], "the leader's start moved");
+        assert_eq!(a.target, b.target, "the target moved");
+    }
+}
+
+#[test]
+fn the_standard_episodes_drop_the_training_variety_and_displaced_starts() {
+    let mut cfg = Config::default();
+    cfg.env.randomize_start = true;
+    cfg.env.displaced_fraction = 0.5;
+    cfg.obstacles.count = 8;
+    cfg.obstacles.count_min = Some(4);
+    cfg.obstacles.cluster_fraction = 0.25;
+    cfg.to_standard_episodes();
+    assert_eq!(cfg.env.displaced_fraction, 0.0);
+    assert_eq!(cfg.obstacles, shoal::config::ObstacleConfig::default());
+    // The rest of the start (randomised, jittered) is the recipe's.
+    assert!(cfg.env.randomize_start);
+    assert_eq!(cfg.env.start_jitter, 5.0);
+}
+
 #[test]
 fn obstacle_count_is_drawn_over_its_whole_range() {
     let mut cfg = Config::default();
@@ -131,6 +196,16 @@ fn bad_variety_learner_and_eval_actor_keys_are_refused_with_their_names() {
             "g.toml",
             "[obstacles]\ncluster_gap = [10.0, 5.0]\n",
             "obstacles.cluster_gap[1]",
+        ),
+        (
+            "d.toml",
+            "[env]\ndisplaced_fraction = 1.5\n",
+            "env.displaced_fraction",
+        ),
+        (
+            "j.toml",
+            "[env]\ndisplaced_jitter = -1.0\n",
+            "env.displaced_jitter",
         ),
         ("n.toml", "[train.td3]\nn_step = 0\n", "train.td3.n_step"),
         (

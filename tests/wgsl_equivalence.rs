@@ -412,6 +412,36 @@ fn wgsl_equals_cpu_with_the_relayed_obstacle() {
     );
 }
 
+/// Randomised starts (the leader's pose, each follower within `start_jitter` of its slot) and the
+/// displaced share of them (within `displaced_jitter`) in the kernel as in the reference.
+#[test]
+fn wgsl_equals_cpu_with_randomised_and_displaced_starts() {
+    let name = "wgsl_equals_cpu_with_randomised_and_displaced_starts";
+    let Some(dev) = test_adapter(name) else {
+        return;
+    };
+    let mut cfg = config(2, ObservationKind::Extended);
+    cfg.env.randomize_start = true;
+    cfg.env.displaced_fraction = 0.5;
+    cfg.env.displaced_jitter = 30.0;
+    let n = 256;
+    let cpu = BatchedEnv::new(&cfg, n, 0).unwrap();
+    let gpu = WgslEnv::new(&cfg, n, &dev.device, dev.max_binding).unwrap();
+    let rows = cpu.rows();
+    assert_rows(0, rows, &gpu.read_rows());
+    // Both kinds of start are in the batch: against the same batch without displaced starts,
+    // some formations moved and some did not.
+    let mut plain = cfg.clone();
+    plain.env.displaced_fraction = 0.0;
+    let cpu0 = BatchedEnv::new(&plain, n, 0).unwrap();
+    let far = rows
+        .iter()
+        .zip(cpu0.rows())
+        .filter(|(a, b)| a.veh[1] != b.veh[1])
+        .count();
+    assert!(far > 0 && far < n, "displaced formations: {far} of {n}");
+}
+
 #[test]
 fn batch_past_the_storage_binding_limit_is_refused_with_what_to_change() {
     let Some(dev) = test_adapter("batch_past_the_storage_binding_limit") else {

@@ -84,6 +84,7 @@ pub fn shared_constants() -> String {
         ("CURRENT", reset_index::CURRENT),
         ("NAV", reset_index::NAV),
         ("LAYOUT", reset_index::LAYOUT),
+        ("DISPLACED", reset_index::DISPLACED),
     ] {
         c.push((format!("RI_{name}"), v));
     }

@@ -199,12 +199,14 @@ pub struct GpuParams {
     pub failure_share: f32,
     pub geofence_range: f32,
     pub neighbour_range: f32,
+    pub displaced_fraction: f32,
+    pub displaced_jitter: f32,
 }
 
 /// Size of `GpuParams` in bytes (also the WGSL struct's size, checked by the naga test).
 pub const GPU_PARAMS_BYTES: usize = std::mem::size_of::<GpuParams>();
 const _: () =
-    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 11));
+    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 13));
 
 impl GpuParams {
     /// Packs the parameters; derived values (radians, φ = exp(−Δt/T), the delay law's mass) are
@@ -252,6 +254,8 @@ impl GpuParams {
         g.failure_share = cfg.reward.failure_share;
         g.geofence_range = cfg.env.geofence_range;
         g.neighbour_range = cfg.env.neighbour_range;
+        g.displaced_fraction = cfg.env.displaced_fraction;
+        g.displaced_jitter = cfg.env.displaced_jitter;
         g.w[..NUM_TERMS].copy_from_slice(&cfg.reward.weights());
         let c = &cfg.current;
         g.cur_speed_min = c.speed_range[0];

@@ -53,6 +53,8 @@ pub(crate) mod reset_index {
     pub const NAV: u32 = 4 << 16;
     /// The episode's obstacle count (`LAYOUT`) and each obstacle's cluster draw (`LAYOUT + 1 + j`).
     pub const LAYOUT: u32 = 5 << 16;
+    /// Whether the episode's followers start displaced (`env.displaced_fraction`).
+    pub const DISPLACED: u32 = 6 << 16;
 }
 
 /// Below this many rows `step` runs inline even with a pool (measured: waking a 2-thread pool
@@ -553,7 +555,14 @@ pub fn reset_row(p: &EnvParams, key: Key, row: &mut RowState) {
         let ly = uniform_range(key, s, reset_index::START + 1, lo, hi);
         heading = uniform_range(key, s, reset_index::START + 2, -PI, PI);
         row.veh[0] = [lx, ly, heading, 0.0, 0.0, 0.0];
-        let j = cfg.env.start_jitter;
+        // A fraction of the episodes start the followers farther from their slots; drawn whatever
+        // the fraction, like the current's draw.
+        let displaced = uniform01(key, s, reset_index::DISPLACED) < cfg.env.displaced_fraction;
+        let j = if displaced {
+            cfg.env.displaced_jitter
+        } else {
+            cfg.env.start_jitter
+        };
         for v in 1..p.nveh {
             let par = row.veh[p.parent[v]];
             let bearing = heading + p.desired_angle[v];

@@ -161,10 +161,10 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
     if o.five_vehicles {
         cfg.formation = scenario::five_vehicle_formation();
     }
-    // The random episodes are the standard layout (six obstacles of 14 m, two on the path), not the
-    // training distribution's variety, so recipes compare on the same episodes; `--set
-    // obstacles.…` measures on others.
-    cfg.obstacles = shoal::config::ObstacleConfig::default();
+    // The random episodes are the standard layout (six obstacles of 14 m, two on the path) without
+    // displaced starts, not the training distribution's variety, so recipes compare on the same
+    // episodes; `--set obstacles.…` or `--set env.displaced_fraction=…` measures on others.
+    cfg.to_standard_episodes();
     if !o.set.is_empty() {
         let changed = cfg.with_sets(&o.set)?;
         if let Some(p) = policy {

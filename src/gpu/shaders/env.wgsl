@@ -206,7 +206,10 @@ fn reset_row(key: Key) {
         let ly = uniform_range(key, STREAM_RESET, RI_START + 1u, lo, hi);
         let heading = uniform_range(key, STREAM_RESET, RI_START + 2u, -PI, PI);
         veh[0].s = array<f32, 6>(lx, ly, heading, 0.0, 0.0, 0.0);
-        let j = params.jitter;
+        var j = params.jitter;
+        if (uniform01(key, STREAM_RESET, RI_DISPLACED) < params.displaced_fraction) {
+            j = params.displaced_jitter;
+        }
         for (var v = 1u; v < params.nveh; v++) {
             let par = veh[params.parent[v]];
             let bearing = heading + params.desired_angle[v];

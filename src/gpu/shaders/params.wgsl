@@ -84,4 +84,6 @@ struct Params {
     failure_share: f32,
     geofence_range: f32,
     neighbour_range: f32,
+    displaced_fraction: f32,
+    displaced_jitter: f32,
 }
