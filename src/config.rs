@@ -297,6 +297,10 @@ pub enum ObsPart {
     /// of the leader's obstacles lies within `r_det` of the follower. Adds nothing in approach 1
     /// (every follower senses). Not among the default parts: name it in `extended_parts`.
     RelayedObstacle,
+    /// Every follower: its parent's yaw rate `r` (rad/s, unscaled, as `own_rates`) from the same
+    /// delayed message that carries the parent's heading and speed — the turn the follower's slot
+    /// is about to swing through. Not among the default parts: name it in `extended_parts`.
+    ParentRate,
 }
 
 impl ObsPart {
@@ -309,7 +313,7 @@ impl ObsPart {
     ];
 
     /// Every part, in the order the observation holds them.
-    pub const ALL: [ObsPart; 7] = [
+    pub const ALL: [ObsPart; 8] = [
         ObsPart::ObstacleBearings,
         ObsPart::OwnRates,
         ObsPart::HeadingDifference,
@@ -317,6 +321,7 @@ impl ObsPart {
         ObsPart::Geofence,
         ObsPart::Neighbours,
         ObsPart::RelayedObstacle,
+        ObsPart::ParentRate,
     ];
 
     /// Its bit in [`Config::obs_parts`] (the WGSL kernel's `params.extended`).
@@ -329,6 +334,7 @@ impl ObsPart {
             ObsPart::Geofence => 16,
             ObsPart::Neighbours => 32,
             ObsPart::RelayedObstacle => 64,
+            ObsPart::ParentRate => 128,
         }
     }
 }
@@ -376,7 +382,7 @@ pub struct Config {
     pub observation: ObservationKind,
     /// With `observation = "extended"`: which of its additions it holds, any of
     /// `obstacle_bearings`, `own_rates`, `heading_difference`, `circumcircle`, `geofence`,
-    /// `neighbours`, `relayed_obstacle` (default: the first four)
+    /// `neighbours`, `relayed_obstacle`, `parent_rate` (default: the first four)
     #[serde(skip_serializing_if = "Option::is_none")]
     pub extended_parts: Option<Vec<ObsPart>>,
     /// Number of formations stepped together (default: 4096)

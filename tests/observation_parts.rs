@@ -341,3 +341,61 @@ fn the_relayed_obstacle_part_reads_the_leaders_obstacle_nearest_to_the_follower(
         );
     }
 }
+
+/// The parent-rate part gives every follower its parent's yaw rate `r` as the delayed message
+/// delivers it (`parent_message`, the source of the parent's heading and speed): the last element
+/// of each follower's observation, after the relayed obstacle's; the leader adds nothing. Under
+/// a turning leader and a message delay the reading is non-zero and, at some decisions, differs
+/// from the parent's true yaw rate.
+#[test]
+fn the_parent_rate_part_reads_the_parents_yaw_rate_from_its_delayed_message() {
+    use shoal::sim::env::{observe, parent_message};
+    use shoal::sim::rng::Key;
+    for approach in [Approach::AllSense, Approach::LeaderSenses] {
+        let mut cfg = config(
+            approach,
+            Some(vec![ObsPart::RelayedObstacle, ObsPart::ParentRate]),
+        );
+        cfg.delay.enabled = true;
+        let without = config(approach, Some(vec![ObsPart::RelayedObstacle]));
+        let n = 4;
+        let mut env = BatchedEnv::new(&cfg, n, 1).unwrap();
+        let nveh = cfg.num_vehicles();
+        // Full rudder for every vehicle: the parents turn.
+        let mut actions = vec![0.0; n * nveh * 2];
+        actions.iter_mut().enumerate().for_each(|(i, a)| {
+            *a = if i % 2 == 0 { 0.5 } else { 1.0 };
+        });
+        let (mut nonzero, mut lagged) = (0, 0);
+        for step in 0..30 {
+            env.step(&actions);
+            let p = env.params();
+            assert_eq!(p.obs_dim[0], shoal::sim::env::obs_dim(&without, 0));
+            for i in 0..n {
+                let row = &env.rows()[i];
+                let mut obs = vec![0.0; p.obs_row];
+                let key = Key::new(cfg.seed, i as u32, row.t);
+                observe(p, key, row, &mut obs);
+                for v in 1..nveh {
+                    assert_eq!(p.obs_dim[v], shoal::sim::env::obs_dim(&without, v) + 1);
+                    let got = obs[p.obs_offset[v] + p.obs_dim[v] - 1];
+                    let msg = parent_message(p, key, row, v);
+                    assert_eq!(got, msg[5], "{approach:?} step {step} row {i} vehicle {v}");
+                    nonzero += usize::from(got.abs() > 1e-3);
+                    lagged += usize::from(
+                        (got - row.veh[cfg.formation.followers[v - 1].leader as usize][5]).abs()
+                            > 1e-4,
+                    );
+                }
+            }
+        }
+        assert!(nonzero > 0, "{approach:?}: the parents turn");
+        assert!(
+            lagged > 0,
+            "{approach:?}: the message lags the truth at some decisions"
+        );
+        let names = observation(&cfg, 1);
+        assert_eq!(names.last().unwrap().name, "parent_yaw_rate");
+        assert_ne!(observation(&cfg, 0).last().unwrap().name, "parent_yaw_rate");
+    }
+}

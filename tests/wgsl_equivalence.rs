@@ -412,6 +412,22 @@ fn wgsl_equals_cpu_with_the_relayed_obstacle() {
     );
 }
 
+/// The parent-rate part (every follower: its parent's yaw rate from the delayed message) in the
+/// kernel as in the reference: approach 2 with it alone and approach 1 beside the own rates.
+#[test]
+fn wgsl_equals_cpu_with_the_parent_rate() {
+    equivalent_with_parts(
+        2,
+        ObservationKind::Extended,
+        Some(vec![ObsPart::ParentRate]),
+    );
+    equivalent_with_parts(
+        1,
+        ObservationKind::Extended,
+        Some(vec![ObsPart::OwnRates, ObsPart::ParentRate]),
+    );
+}
+
 /// Randomised starts (the leader's pose, each follower within `start_jitter` of its slot) and the
 /// displaced share of them (within `displaced_jitter`) in the kernel as in the reference.
 #[test]

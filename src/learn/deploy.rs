@@ -390,6 +390,14 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
             ));
         }
     }
+    if cfg.has_part(ObsPart::ParentRate) {
+        o.push(el(
+            "parent_yaw_rate",
+            "rad/s",
+            "the parent's yaw rate r, unscaled",
+            msg,
+        ));
+    }
     o
 }
 

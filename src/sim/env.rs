@@ -210,9 +210,11 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     let relayed = 3 * usize::from(
         v > 0 && cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::RelayedObstacle),
     );
+    let parent_rate = usize::from(v > 0 && cfg.has_part(ObsPart::ParentRate));
     fence
         + near
         + relayed
+        + parent_rate
         + if v == 0 {
             let circle =
                 cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::Circumcircle);
@@ -1058,6 +1060,8 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
             o[i] = x;
             i += 1;
         };
+        // The parent's yaw rate from its message (the `parent_rate` part, last).
+        let mut parent_r = 0.0;
         if v == 0 {
             push(relative_bearing(
                 me[0],
@@ -1090,6 +1094,7 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
             }
         } else {
             let lead = parent_message(p, key, row, v);
+            parent_r = lead[5];
             let (d, lam) = formation_geometry(lead[0], lead[1], lead[2], me[0], me[1]);
             push((d - p.desired_dist[v]) / p.desired_dist[v]);
             push(wrap_pi(lam - p.desired_angle[v]));
@@ -1137,6 +1142,9 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
             for x in relayed_obstacle(&row.obstacles, &row.veh[0], truth, r_det) {
                 push(x);
             }
+        }
+        if v > 0 && has(ObsPart::ParentRate) {
+            push(parent_r);
         }
         debug_assert_eq!(i, p.obs_dim[v]);
     }

@@ -531,7 +531,7 @@ fn observe(key: Key, to_final: bool) {
     let k = params.slots;
     // Bits of the extended observation's parts (ObsPart::bit): 1 obstacle bearings, 2 own rates,
     // 4 heading difference, 8 circumcircle, 16 geofence, 32 neighbours, 64 relayed obstacle (approach
-    // 2's followers); 0 = the paper observation.
+    // 2's followers), 128 the parent's yaw rate (followers); 0 = the paper observation.
     let parts = params.extended;
     let bearings = (parts & 1u) != 0u;
     let vd = params.v_desired;
@@ -544,6 +544,8 @@ fn observe(key: Key, to_final: bool) {
         if (senses) {
             sense(truth.s[0], truth.s[1], truth.s[2]);
         }
+        // The parent's yaw rate from its message (the parent-rate part, last).
+        var parent_r = 0.0;
         if (v == 0u) {
             push(relative_bearing(me.s[0], me.s[1], me.s[2], tgt.x, tgt.y));
             push(me.s[3]);
@@ -569,6 +571,7 @@ fn observe(key: Key, to_final: bool) {
             }
         } else {
             let lead = ring_ago(params.parent[v], delay_substeps(key, v));
+            parent_r = lead.s[5];
             let g = formation_geometry(lead.s[0], lead.s[1], lead.s[2], me.s[0], me.s[1]);
             push((g.x - params.desired_dist[v]) / params.desired_dist[v]);
             push(wrap_pi(g.y - params.desired_angle[v]));
@@ -609,6 +612,9 @@ fn observe(key: Key, to_final: bool) {
             push(q.x);
             push(q.y);
             push(q.z);
+        }
+        if (v > 0u && (parts & 128u) != 0u) {
+            push(parent_r);
         }
     }
 }
