@@ -104,6 +104,13 @@ pub struct RewardConfig {
     /// (the leader's are otherwise 0). Not in the paper: eq. 16 leaves the leader's course, which
     /// sets the followers' bearing errors, free of the formation (MODEL.md) (default: 0.0)
     pub formation_share: f32,
+    /// Gain of a follower's formation terms in clear water: while no obstacle's surface is within
+    /// the detection range `r_det` of the follower, its own `distance` and `angle` terms (eqs
+    /// 17–18) are multiplied by `1 + clear_water_gain`. Not in the paper: it asks for a tight
+    /// formation where nothing forces a follower off its slot and leaves the weights of eqs 17–18
+    /// unchanged near obstacles, where a follower must be free to steer round them (MODEL.md)
+    /// (default: 0.0)
+    pub clear_water_gain: f32,
     /// Share of another vehicle's failure a vehicle with followers receives: when some vehicle
     /// of the formation collides or leaves the arena, every vehicle that leads followers (the
     /// leader; F1 and F2 in the five-vehicle tree) and did not fail itself gets `−failure_share`
@@ -117,6 +124,14 @@ pub struct RewardConfig {
     /// only vehicles about to touch, not a formation closing up (MODEL.md) (default: `d_safe`)
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub d_safe_auv: Option<f32>,
+    /// The leader's safety margin in its obstacle term (eq. 12 in approach 1, eq. 13 in approach
+    /// 2), m: its radius becomes `r_A + d_safe_leader + r_ob` (approach 2: `r_cir + …`), every
+    /// other vehicle's keeps `d_safe`. Not in the paper: approach 1's leader passes an obstacle
+    /// with room for itself only, so a follower 12.5 m beside its track must leave its slot to
+    /// pass; a margin that adds the formation's half-width keeps the slots clear (MODEL.md)
+    /// (default: `d_safe`)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub d_safe_leader: Option<f32>,
 }
 
 impl Default for RewardConfig {
@@ -135,13 +150,20 @@ impl Default for RewardConfig {
             w_speed: 0.5,
             w_rudder_change: 0.0,
             formation_share: 0.0,
+            clear_water_gain: 0.0,
             failure_share: 0.0,
             d_safe_auv: None,
+            d_safe_leader: None,
         }
     }
 }
 
 impl RewardConfig {
+    /// The leader's obstacle margin: `d_safe_leader`, else `d_safe`.
+    pub fn leader_margin(&self) -> f32 {
+        self.d_safe_leader.unwrap_or(self.d_safe)
+    }
+
     /// The AUV–AUV term's safety margin: `d_safe_auv`, else `d_safe`.
     pub fn auv_margin(&self) -> f32 {
         self.d_safe_auv.unwrap_or(self.d_safe)
@@ -889,6 +911,7 @@ impl Config {
         let mut example = Config::default();
         example.obstacles.count_min = Some(0);
         example.reward.d_safe_auv = Some(0.0);
+        example.reward.d_safe_leader = Some(0.0);
         example.extended_parts = Some(vec![ObsPart::OwnRates]);
         let schema = match toml::Value::try_from(example).expect("default config serialises") {
             toml::Value::Table(t) => t,
@@ -1090,9 +1113,18 @@ impl Config {
         if let Some(m) = r.d_safe_auv {
             range("reward.d_safe_auv", m as f64, 0.0, 100.0)?;
         }
+        if let Some(m) = r.d_safe_leader {
+            range("reward.d_safe_leader", m as f64, 0.0, 100.0)?;
+        }
         range(
             "reward.formation_share",
             r.formation_share as f64,
+            0.0,
+            10.0,
+        )?;
+        range(
+            "reward.clear_water_gain",
+            r.clear_water_gain as f64,
             0.0,
             10.0,
         )?;

@@ -373,6 +373,77 @@ fn formation_share_gives_a_leader_the_mean_of_its_followers_terms() {
 }
 
 #[test]
+fn clear_water_gain_scales_a_followers_terms_only_with_no_obstacle_in_range() {
+    // F1 5 m too far out, F2 20° off its bearing, as above; the obstacle of `posed` is within
+    // r_det (40 m) of both followers, and a second layout moves it out of everyone's range.
+    let displace = |env: &mut BatchedEnv, far: bool| {
+        let row = &mut env.rows_mut()[0];
+        let h = PI / 2.0;
+        let b1 = h + 150f32.to_radians();
+        row.veh[1][0] = 250.0 + 30.0 * b1.cos();
+        row.veh[1][1] = 250.0 + 30.0 * b1.sin();
+        let b2 = h - 130f32.to_radians();
+        row.veh[2][0] = 250.0 + 25.0 * b2.cos();
+        row.veh[2][1] = 250.0 + 25.0 * b2.sin();
+        if far {
+            row.obstacles[0] = [450.0, 60.0, 14.0];
+        }
+        env.refresh_obs();
+    };
+    let run = |gain: f32, far: bool| {
+        let mut cfg = Config::default();
+        assert_eq!(cfg.reward.clear_water_gain, 0.0, "off by default");
+        cfg.reward.clear_water_gain = gain;
+        let mut env = posed(&cfg);
+        displace(&mut env, far);
+        env.step(&cruise(3));
+        let r = env.output().reward.to_vec();
+        (formation_of(&env, 0), formation_of(&env, 1), formation_of(&env, 2), r)
+    };
+    for far in [false, true] {
+        let (l0, f1, f2, r0) = run(0.0, far);
+        assert!(f1.0 < -0.15 && f2.1 < -0.3, "off their slots: {f1:?} {f2:?}");
+        let (l, g1, g2, r) = run(1.5, far);
+        assert_eq!(l, l0, "the leader has no formation terms of its own");
+        let k = if far { 2.5 } else { 1.0 };
+        for (g, f) in [(g1, f1), (g2, f2)] {
+            assert!(
+                (g.0 - k * f.0).abs() < 1e-6 && (g.1 - k * f.1).abs() < 1e-6,
+                "far {far}: {g:?} vs {k} x {f:?}"
+            );
+        }
+        // The reward moves by the weighted extra of the two terms, and only the followers'.
+        let w = Config::default().reward;
+        for (v, f) in [(1, f1), (2, f2)] {
+            let extra = (k - 1.0) * (w.w_distance * f.0 + w.w_angle * f.1);
+            assert!((r[v] - r0[v] - extra).abs() < 1e-4, "far {far}, F{v}");
+        }
+        assert_eq!(r[0], r0[0]);
+    }
+}
+
+#[test]
+fn a_leader_margin_widens_only_the_leaders_obstacle_term() {
+    // The obstacle of `posed` (r 14 m) stands 18 m from the leader's centre and within range of
+    // both followers.
+    let obstacle_terms = |cfg: &Config| {
+        let mut env = posed(cfg);
+        env.step(&cruise(3));
+        (0..3).map(|v| terms_of(&env, v)[term::OBSTACLE]).collect::<Vec<_>>()
+    };
+    let base = Config::default();
+    assert_eq!(base.reward.leader_margin(), base.reward.d_safe, "unset: d_safe");
+    let plain = obstacle_terms(&base);
+    let mut cfg = Config::default();
+    cfg.reward.d_safe_leader = Some(base.reward.d_safe + 6.0);
+    let wide = obstacle_terms(&cfg);
+    assert!(plain[0] < 0.0, "inside the paper's radius already: {plain:?}");
+    // Inside both radii the term is linear in the radius: 6 m more margin, 6 more penalty.
+    assert!((wide[0] - (plain[0] - 6.0)).abs() < 1e-3, "{wide:?} vs {plain:?}");
+    assert_eq!(&wide[1..], &plain[1..], "the followers keep d_safe");
+}
+
+#[test]
 fn formation_share_adds_to_a_follower_that_leads_followers() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/five_vehicles.toml");
     let mut cfg = Config::from_file(std::path::Path::new(path)).unwrap();

@@ -900,7 +900,12 @@ fn reward_terms(
 ) {
     let cfg = &p.cfg;
     let e = &cfg.env;
-    let d_safe = cfg.reward.d_safe;
+    // The obstacle term's margin: the leader's own (`reward.d_safe_leader`), else `d_safe`.
+    let d_safe = if v == 0 {
+        cfg.reward.leader_margin()
+    } else {
+        cfg.reward.d_safe
+    };
     let d_safe_auv = cfg.reward.auv_margin();
     let s = &row.veh[v];
     if v == 0 {
@@ -922,8 +927,14 @@ fn reward_terms(
             p.desired_dist[v],
             p.desired_angle[v],
         );
-        terms[term::DISTANCE] = td;
-        terms[term::ANGLE] = ta;
+        // In clear water the follower's own formation terms weigh more (`reward.clear_water_gain`).
+        let gain = if clear_water(&row.obstacles, s[0], s[1], e.detection_range) {
+            1.0 + cfg.reward.clear_water_gain
+        } else {
+            1.0
+        };
+        terms[term::DISTANCE] = gain * td;
+        terms[term::ANGLE] = gain * ta;
     }
     // A share of the direct followers' formation terms (`reward.formation_share`, MODEL.md).
     let share = cfg.reward.formation_share;
@@ -997,6 +1008,14 @@ fn reward_terms(
         // Another vehicle's failure, to a vehicle with followers (`reward.failure_share`, MODEL.md).
         terms[term::FAILURE] = -cfg.reward.failure_share;
     }
+}
+
+/// Whether no active obstacle's surface is within `r_det` of `(x, y)` (the same test as eq. 12's
+/// sum). Twin: `clear_water`.
+pub fn clear_water(obstacles: &[[f32; 3]], x: f32, y: f32, r_det: f32) -> bool {
+    obstacles.iter().all(|o| {
+        o[2] <= 0.0 || ((o[0] - x) * (o[0] - x) + (o[1] - y) * (o[1] - y)).sqrt() - o[2] > r_det
+    })
 }
 
 /// Truncated Rayleigh draw of a message delay, in integration steps (0 without delay).

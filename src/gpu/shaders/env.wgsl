@@ -350,11 +350,25 @@ fn update_disturbances(key: Key) {
     }
 }
 
+// Whether no active obstacle's surface is within r_det of (x, y). Twin: `clear_water`.
+fn clear_water(x: f32, y: f32) -> bool {
+    for (var j = 0u; j < params.nobs; j++) {
+        let o = obstacle(j);
+        if (o.z > 0.0 && sqrt((o.x - x) * (o.x - x) + (o.y - y) * (o.y - y)) - o.z <= params.r_det) {
+            return false;
+        }
+    }
+    return true;
+}
+
 fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
     for (var k = 0u; k < NUM_TERMS; k++) {
         terms[k] = 0.0;
     }
-    let d_safe = params.d_safe;
+    var d_safe = params.d_safe;
+    if (v == 0u) {
+        d_safe = params.d_safe_leader;
+    }
     let s = veh[v];
     if (v == 0u) {
         let los = atan2(tgt.y - s.s[1], tgt.x - s.s[0]);
@@ -367,8 +381,12 @@ fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
     } else {
         let par = veh[params.parent[v]];
         let f = formation_terms(par.s[0], par.s[1], par.s[2], s.s[0], s.s[1], params.desired_dist[v], params.desired_angle[v]);
-        terms[T_DISTANCE] = f.x;
-        terms[T_ANGLE] = f.y;
+        var gain = 1.0;
+        if (clear_water(s.s[0], s.s[1])) {
+            gain = 1.0 + params.clear_water_gain;
+        }
+        terms[T_DISTANCE] = gain * f.x;
+        terms[T_ANGLE] = gain * f.y;
     }
     let share = params.formation_share;
     if (share > 0.0) {

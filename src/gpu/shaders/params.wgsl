@@ -86,4 +86,6 @@ struct Params {
     neighbour_range: f32,
     displaced_fraction: f32,
     displaced_jitter: f32,
+    clear_water_gain: f32,
+    d_safe_leader: f32,
 }
