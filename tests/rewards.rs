@@ -398,11 +398,19 @@ fn clear_water_gain_scales_a_followers_terms_only_with_no_obstacle_in_range() {
         displace(&mut env, far);
         env.step(&cruise(3));
         let r = env.output().reward.to_vec();
-        (formation_of(&env, 0), formation_of(&env, 1), formation_of(&env, 2), r)
+        (
+            formation_of(&env, 0),
+            formation_of(&env, 1),
+            formation_of(&env, 2),
+            r,
+        )
     };
     for far in [false, true] {
         let (l0, f1, f2, r0) = run(0.0, far);
-        assert!(f1.0 < -0.15 && f2.1 < -0.3, "off their slots: {f1:?} {f2:?}");
+        assert!(
+            f1.0 < -0.15 && f2.1 < -0.3,
+            "off their slots: {f1:?} {f2:?}"
+        );
         let (l, g1, g2, r) = run(1.5, far);
         assert_eq!(l, l0, "the leader has no formation terms of its own");
         let k = if far { 2.5 } else { 1.0 };
@@ -429,17 +437,29 @@ fn a_leader_margin_widens_only_the_leaders_obstacle_term() {
     let obstacle_terms = |cfg: &Config| {
         let mut env = posed(cfg);
         env.step(&cruise(3));
-        (0..3).map(|v| terms_of(&env, v)[term::OBSTACLE]).collect::<Vec<_>>()
+        (0..3)
+            .map(|v| terms_of(&env, v)[term::OBSTACLE])
+            .collect::<Vec<_>>()
     };
     let base = Config::default();
-    assert_eq!(base.reward.leader_margin(), base.reward.d_safe, "unset: d_safe");
+    assert_eq!(
+        base.reward.leader_margin(),
+        base.reward.d_safe,
+        "unset: d_safe"
+    );
     let plain = obstacle_terms(&base);
     let mut cfg = Config::default();
     cfg.reward.d_safe_leader = Some(base.reward.d_safe + 6.0);
     let wide = obstacle_terms(&cfg);
-    assert!(plain[0] < 0.0, "inside the paper's radius already: {plain:?}");
+    assert!(
+        plain[0] < 0.0,
+        "inside the paper's radius already: {plain:?}"
+    );
     // Inside both radii the term is linear in the radius: 6 m more margin, 6 more penalty.
-    assert!((wide[0] - (plain[0] - 6.0)).abs() < 1e-3, "{wide:?} vs {plain:?}");
+    assert!(
+        (wide[0] - (plain[0] - 6.0)).abs() < 1e-3,
+        "{wide:?} vs {plain:?}"
+    );
     assert_eq!(&wide[1..], &plain[1..], "the followers keep d_safe");
 }
 
