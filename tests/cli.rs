@@ -464,6 +464,14 @@ fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
             "`reward.failure_share`: must be in [0, 1]",
         ),
         (
+            "reward.clear_water_gain=11",
+            "`reward.clear_water_gain`: must be in [0, 10]",
+        ),
+        (
+            "reward.d_safe_leader=-1",
+            "`reward.d_safe_leader`: must be in [0, 100]",
+        ),
+        (
             "env.geofence_range=0.5",
             "`env.geofence_range`: must be in [1, 500]",
         ),
