@@ -323,24 +323,26 @@ fn formation_of(env: &BatchedEnv, v: usize) -> (f32, f32) {
     (t[term::DISTANCE], t[term::ANGLE])
 }
 
+/// Moves `posed`'s followers off their slots, differently: F1 5 m too far out on its bearing,
+/// F2 turned 20° off it.
+fn displace_followers(env: &mut BatchedEnv) {
+    let row = &mut env.rows_mut()[0];
+    let h = PI / 2.0;
+    let b1 = h + 150f32.to_radians();
+    row.veh[1][0] = 250.0 + 30.0 * b1.cos();
+    row.veh[1][1] = 250.0 + 30.0 * b1.sin();
+    let b2 = h - 130f32.to_radians();
+    row.veh[2][0] = 250.0 + 25.0 * b2.cos();
+    row.veh[2][1] = 250.0 + 25.0 * b2.sin();
+    env.refresh_obs();
+}
+
 #[test]
 fn formation_share_gives_a_leader_the_mean_of_its_followers_terms() {
-    // F1 5 m too far out on its bearing, F2 turned 20° off its slot: both off, differently.
-    let displace = |env: &mut BatchedEnv| {
-        let row = &mut env.rows_mut()[0];
-        let h = PI / 2.0;
-        let b1 = h + 150f32.to_radians();
-        row.veh[1][0] = 250.0 + 30.0 * b1.cos();
-        row.veh[1][1] = 250.0 + 30.0 * b1.sin();
-        let b2 = h - 130f32.to_radians();
-        row.veh[2][0] = 250.0 + 25.0 * b2.cos();
-        row.veh[2][1] = 250.0 + 25.0 * b2.sin();
-        env.refresh_obs();
-    };
     let base = Config::default();
     assert_eq!(base.reward.formation_share, 0.0, "off by default");
     let mut env = posed(&base);
-    displace(&mut env);
+    displace_followers(&mut env);
     env.step(&cruise(3));
     assert_eq!(
         formation_of(&env, 0),
@@ -356,7 +358,7 @@ fn formation_share_gives_a_leader_the_mean_of_its_followers_terms() {
     let mut cfg = Config::default();
     cfg.reward.formation_share = 0.5;
     let mut env = posed(&cfg);
-    displace(&mut env);
+    displace_followers(&mut env);
     env.step(&cruise(3));
     let l = formation_of(&env, 0);
     let want = (0.25 * (f1.0 + f2.0), 0.25 * (f1.1 + f2.1));
@@ -374,21 +376,13 @@ fn formation_share_gives_a_leader_the_mean_of_its_followers_terms() {
 
 #[test]
 fn clear_water_gain_scales_a_followers_terms_only_with_no_obstacle_in_range() {
-    // F1 5 m too far out, F2 20° off its bearing, as above; the obstacle of `posed` is within
+    // The followers off their slots (`displace_followers`); the obstacle of `posed` is within
     // r_det (40 m) of both followers, and a second layout moves it out of everyone's range.
     let displace = |env: &mut BatchedEnv, far: bool| {
-        let row = &mut env.rows_mut()[0];
-        let h = PI / 2.0;
-        let b1 = h + 150f32.to_radians();
-        row.veh[1][0] = 250.0 + 30.0 * b1.cos();
-        row.veh[1][1] = 250.0 + 30.0 * b1.sin();
-        let b2 = h - 130f32.to_radians();
-        row.veh[2][0] = 250.0 + 25.0 * b2.cos();
-        row.veh[2][1] = 250.0 + 25.0 * b2.sin();
         if far {
-            row.obstacles[0] = [450.0, 60.0, 14.0];
+            env.rows_mut()[0].obstacles[0] = [450.0, 60.0, 14.0];
         }
-        env.refresh_obs();
+        displace_followers(env);
     };
     let run = |gain: f32, far: bool| {
         let mut cfg = Config::default();
