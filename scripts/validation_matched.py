@@ -6,17 +6,54 @@ made in each window of steps, and the checkpoint each run kept. Folders hold see
 
     LABELS="base,new" python3 scripts/validation_matched.py BASE_DIR NEW_DIR SEED...
 """
-import os
-LA, LB = os.environ.get("LABELS", "without,parent_rate").split(",")
-import csv, sys
+import csv, os, sys
+
+
+def fail(msg):
+    """Bad input: one line naming the file or argument, exit code 2."""
+    print(f"error: validation_matched.py: {msg}", file=sys.stderr)
+    sys.exit(2)
+
+
+labels = os.environ.get("LABELS", "base,new").split(",")
+if len(labels) != 2:
+    fail(f"LABELS=`{os.environ.get('LABELS')}` must name two columns, `a,b`")
+LA, LB = labels
+if len(sys.argv) < 4:
+    fail("usage: validation_matched.py BASE_DIR NEW_DIR SEED...")
 base, new, seeds = sys.argv[1], sys.argv[2], sys.argv[3:]
+NEED = ("step", "best", "success_rate", "collision_rate", "formation_dist_rmse_m", "formation_angle_rmse_deg")
+
+
 def load(d, s):
-    with open(f"{d}/seed_{s}/validation.csv") as f:
-        return {int(r["step"]): r for r in csv.DictReader(f)}
+    """seed_S/validation.csv of folder d, by step; checked whole, so bad input stops before output."""
+    path = f"{d}/seed_{s}/validation.csv"
+    try:
+        with open(path) as f:
+            rows = list(csv.DictReader(f))
+    except OSError as e:
+        fail(f"{path}: {e.strerror}")
+    if not rows:
+        fail(f"{path}: no validation rows")
+    for c in NEED:
+        if c not in rows[0]:
+            fail(f"{path}: no column `{c}`")
+    for i, r in enumerate(rows, start=2):
+        for c in NEED:
+            try:
+                float(r[c])
+            except (TypeError, ValueError):
+                fail(f"{path}: line {i}, `{c}` = `{r[c]}` is not a number")
+    if not any(r["best"] == "1" for r in rows):
+        fail(f"{path}: no checkpoint marked best")
+    return {int(float(r["step"])): r for r in rows}
+
+
 cols = [("success_rate", 100, "%"), ("collision_rate", 100, "%"), ("formation_dist_rmse_m", 1, "m"), ("formation_angle_rmse_deg", 1, "deg")]
 windows = [(10000, 27500), (30000, 47500), (50000, 67500), (70000, 87500), (90000, 107500), (110000, 120000)]
+data = {s: (load(base, s), load(new, s)) for s in seeds}
 for s in seeds:
-    b, n = load(base, s), load(new, s)
+    b, n = data[s]
     common = sorted(set(b) & set(n))
     print(f"seed {s}: {len(common)} matched validations, last step {common[-1] if common else '-'}")
     for lo, hi in windows:

@@ -842,3 +842,73 @@ fn the_goals_table_names_a_missing_folder_or_key_in_one_line() {
     let o = goals(&["--a3", "x"]).unwrap();
     assert_input_error(&o, &["goals.py", "--a3"]);
 }
+
+/// Runs `scripts/validation_matched.py` with `args` and `LABELS=a,b`; `None` (said on stderr)
+/// where the machine has no `python3`.
+fn validation_matched(args: &[&str]) -> Option<std::process::Output> {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/validation_matched.py");
+    let mut cmd = std::process::Command::new("python3");
+    cmd.arg(script).args(args).env("LABELS", "a,b");
+    output_unless_missing(cmd, script)
+}
+
+/// `dir/seed_1/validation.csv` with `rows` of (step, success, best) and fixed other columns.
+fn validation_csv(dir: &std::path::Path, rows: &[(u64, f64, u8)]) {
+    let d = dir.join("seed_1");
+    std::fs::create_dir_all(&d).unwrap();
+    let mut text = String::from(
+        "step,wall_s,formation_steps,success_rate,collision_rate,formation_dist_rmse_m,formation_angle_rmse_deg,best\n",
+    );
+    for (step, success, best) in rows {
+        text += &format!("{step},1.0,32,{success},0.01,1.0,10.0,{best}\n");
+    }
+    std::fs::write(d.join("validation.csv"), text).unwrap();
+}
+
+#[test]
+fn validation_matched_averages_only_the_steps_both_runs_validated() {
+    let d = common::TempDir::new("vmatched");
+    let (a, b) = (d.join("a"), d.join("b"));
+    // Window 10 000-27 500: a has 10 000 and 12 500, b only 12 500 (and 15 000 outside a's).
+    validation_csv(&a, &[(10000, 0.5, 1), (12500, 0.7, 1)]);
+    validation_csv(&b, &[(12500, 0.9, 1), (15000, 0.1, 0)]);
+    let Some(o) = validation_matched(&[a.to_str().unwrap(), b.to_str().unwrap(), "1"]) else {
+        return;
+    };
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        out.contains("seed 1: 1 matched validations, last step 12500"),
+        "{out}"
+    );
+    assert!(
+        out.contains("( 1)  a: 70.00 / 1.00 / 1.00 / 10.00   b: 90.00 / 1.00 / 1.00 / 10.00"),
+        "{out}"
+    );
+    assert!(
+        out.contains("kept checkpoint b: step 12500 90.0 % success"),
+        "{out}"
+    );
+}
+
+#[test]
+fn validation_matched_names_a_missing_file_or_bad_value_in_one_line() {
+    let d = common::TempDir::new("vmatched-bad");
+    let (a, b) = (d.join("a"), d.join("b"));
+    validation_csv(&a, &[(10000, 0.5, 1)]);
+    let Some(o) = validation_matched(&[a.to_str().unwrap(), b.to_str().unwrap(), "1"]) else {
+        return;
+    };
+    assert_input_error(&o, &["validation_matched.py", "b/seed_1/validation.csv"]);
+    assert!(o.stdout.is_empty(), "nothing printed before the error");
+    std::fs::create_dir_all(b.join("seed_1")).unwrap();
+    std::fs::write(
+        b.join("seed_1/validation.csv"),
+        "step,success_rate,collision_rate,formation_dist_rmse_m,formation_angle_rmse_deg,best\n2500,high,0,1,1,1\n",
+    )
+    .unwrap();
+    let o = validation_matched(&[a.to_str().unwrap(), b.to_str().unwrap(), "1"]).unwrap();
+    assert_input_error(&o, &["b/seed_1/validation.csv", "line 2", "success_rate"]);
+    let o = validation_matched(&[a.to_str().unwrap()]).unwrap();
+    assert_input_error(&o, &["validation_matched.py", "usage"]);
+}
