@@ -111,6 +111,15 @@ pub struct RewardConfig {
     /// unchanged near obstacles, where a follower must be free to steer round them (MODEL.md)
     /// (default: 0.0)
     pub clear_water_gain: f32,
+    /// Bonus for a follower's bearing on its slot in clear water: while no obstacle's surface is
+    /// within `r_det` of the follower (as for `clear_water_gain`), its `angle` term (eq. 18)
+    /// gains `angle_bonus · max(0, 1 − |λ − λ_d| / angle_bonus_width_deg)`, in the term's own
+    /// units (rad; the weighted reward gains `w_angle` times it). Not in the paper: a positive
+    /// tent that sharpens eq. 18 within a few degrees of the slot and adds nothing farther away,
+    /// so a follower far off its slot sees the paper's reward (MODEL.md) (default: 0.0)
+    pub angle_bonus: f32,
+    /// Half-width of the `angle_bonus` tent, degrees (default: 5.0)
+    pub angle_bonus_width_deg: f32,
     /// Share of another vehicle's failure a vehicle with followers receives: when some vehicle
     /// of the formation collides or leaves the arena, every vehicle that leads followers (the
     /// leader; F1 and F2 in the five-vehicle tree) and did not fail itself gets `−failure_share`
@@ -151,6 +160,8 @@ impl Default for RewardConfig {
             w_rudder_change: 0.0,
             formation_share: 0.0,
             clear_water_gain: 0.0,
+            angle_bonus: 0.0,
+            angle_bonus_width_deg: 5.0,
             failure_share: 0.0,
             d_safe_auv: None,
             d_safe_leader: None,
@@ -1127,6 +1138,13 @@ impl Config {
             r.clear_water_gain as f64,
             0.0,
             10.0,
+        )?;
+        range("reward.angle_bonus", r.angle_bonus as f64, 0.0, 10.0)?;
+        range(
+            "reward.angle_bonus_width_deg",
+            r.angle_bonus_width_deg as f64,
+            0.1,
+            90.0,
         )?;
         range("reward.failure_share", r.failure_share as f64, 0.0, 1.0)?;
         let c = &self.current;

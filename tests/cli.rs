@@ -468,6 +468,14 @@ fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
             "`reward.clear_water_gain`: must be in [0, 10]",
         ),
         (
+            "reward.angle_bonus=-0.1",
+            "`reward.angle_bonus`: must be in [0, 10]",
+        ),
+        (
+            "reward.angle_bonus_width_deg=0",
+            "`reward.angle_bonus_width_deg`: must be in [0.1, 90]",
+        ),
+        (
             "reward.d_safe_leader=-1",
             "`reward.d_safe_leader`: must be in [0, 100]",
         ),

@@ -425,6 +425,61 @@ fn clear_water_gain_scales_a_followers_terms_only_with_no_obstacle_in_range() {
 }
 
 #[test]
+fn angle_bonus_rewards_a_followers_bearing_near_its_slot_only_in_clear_water() {
+    // The followers off their slots (`displace_followers`), the obstacle of `posed` within r_det
+    // of both or moved out of everyone's range.
+    let run = |bonus: f32, width_deg: f32, far: bool| {
+        let mut cfg = Config::default();
+        assert_eq!(cfg.reward.angle_bonus, 0.0, "off by default");
+        cfg.reward.angle_bonus = bonus;
+        cfg.reward.angle_bonus_width_deg = width_deg;
+        let mut env = posed(&cfg);
+        if far {
+            env.rows_mut()[0].obstacles[0] = [450.0, 60.0, 14.0];
+        }
+        displace_followers(&mut env);
+        env.step(&cruise(3));
+        let r = env.output().reward.to_vec();
+        ((0..3).map(|v| formation_of(&env, v)).collect::<Vec<_>>(), r)
+    };
+    for far in [false, true] {
+        let (f0, r0) = run(0.0, 5.0, far);
+        let (a1, a2) = (-f0[1].1, -f0[2].1);
+        assert!(
+            a1 >= 0.0 && a1 < 0.5 && a2 > 0.3,
+            "bearing errors (rad) {a1} {a2}"
+        );
+        // A tent 60 deg wide reaches both followers; one 5 deg wide only F1, on its bearing.
+        for width in [60f32, 5.0] {
+            let (f, r) = run(0.4, width, far);
+            assert_eq!(f[0], f0[0], "the leader has no formation terms");
+            assert_eq!(r[0], r0[0]);
+            for v in [1, 2] {
+                let reach = -f0[v].1 < width.to_radians();
+                let want = if far && reach {
+                    0.4 * (1.0 - (-f0[v].1) / width.to_radians())
+                } else {
+                    0.0
+                };
+                assert_eq!(reach, v == 1 || width > 30.0, "F{v} in the {width} deg tent");
+                assert_eq!(f[v].0, f0[v].0, "the distance term is untouched");
+                assert!(
+                    (f[v].1 - f0[v].1 - want).abs() < 1e-6,
+                    "far {far}, width {width}, F{v}: {} vs {} + {want}",
+                    f[v].1,
+                    f0[v].1
+                );
+                let w = Config::default().reward.w_angle;
+                assert!((r[v] - r0[v] - w * want).abs() < 1e-4, "reward of F{v}");
+                if far && reach {
+                    assert!(want > 0.01, "F{v} inside the tent earns a bonus");
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn a_leader_margin_widens_only_the_leaders_obstacle_term() {
     // The obstacle of `posed` (r 14 m) stands 18 m from the leader's centre and within range of
     // both followers.

@@ -203,12 +203,15 @@ pub struct GpuParams {
     pub displaced_jitter: f32,
     pub clear_water_gain: f32,
     pub d_safe_leader: f32,
+    pub angle_bonus: f32,
+    /// Radians.
+    pub angle_bonus_width: f32,
 }
 
 /// Size of `GpuParams` in bytes (also the WGSL struct's size, checked by the naga test).
 pub const GPU_PARAMS_BYTES: usize = std::mem::size_of::<GpuParams>();
 const _: () =
-    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 15));
+    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 17));
 
 impl GpuParams {
     /// Packs the parameters; derived values (radians, φ = exp(−Δt/T), the delay law's mass) are
@@ -260,6 +263,8 @@ impl GpuParams {
         g.displaced_jitter = cfg.env.displaced_jitter;
         g.clear_water_gain = cfg.reward.clear_water_gain;
         g.d_safe_leader = cfg.reward.leader_margin();
+        g.angle_bonus = cfg.reward.angle_bonus;
+        g.angle_bonus_width = cfg.reward.angle_bonus_width_deg.to_radians();
         g.w[..NUM_TERMS].copy_from_slice(&cfg.reward.weights());
         let c = &cfg.current;
         g.cur_speed_min = c.speed_range[0];

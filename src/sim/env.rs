@@ -927,14 +927,19 @@ fn reward_terms(
             p.desired_dist[v],
             p.desired_angle[v],
         );
-        // In clear water the follower's own formation terms weigh more (`reward.clear_water_gain`).
-        let gain = if clear_water(&row.obstacles, s[0], s[1], e.detection_range) {
-            1.0 + cfg.reward.clear_water_gain
+        // In clear water the follower's own formation terms weigh more (`reward.clear_water_gain`)
+        // and its bearing near the slot earns a bonus (`reward.angle_bonus`).
+        let (gain, bonus) = if clear_water(&row.obstacles, s[0], s[1], e.detection_range) {
+            let r = &cfg.reward;
+            (
+                1.0 + r.clear_water_gain,
+                angle_bonus(ta, r.angle_bonus, r.angle_bonus_width_deg.to_radians()),
+            )
         } else {
-            1.0
+            (1.0, 0.0)
         };
         terms[term::DISTANCE] = gain * td;
-        terms[term::ANGLE] = gain * ta;
+        terms[term::ANGLE] = gain * ta + bonus;
     }
     // A share of the direct followers' formation terms (`reward.formation_share`, MODEL.md).
     let share = cfg.reward.formation_share;
@@ -1016,6 +1021,16 @@ pub fn clear_water(obstacles: &[[f32; 3]], x: f32, y: f32, r_det: f32) -> bool {
     obstacles.iter().all(|o| {
         o[2] <= 0.0 || ((o[0] - x) * (o[0] - x) + (o[1] - y) * (o[1] - y)).sqrt() - o[2] > r_det
     })
+}
+
+/// The clear-water bearing bonus: `b · max(0, 1 − |e| / w)` for the angle term `ta = −|e|` (rad),
+/// 0 with `b = 0`. Twin: `angle_bonus`.
+pub fn angle_bonus(ta: f32, b: f32, w: f32) -> f32 {
+    if b > 0.0 {
+        b * (1.0 + ta / w).max(0.0)
+    } else {
+        0.0
+    }
 }
 
 /// Truncated Rayleigh draw of a message delay, in integration steps (0 without delay).

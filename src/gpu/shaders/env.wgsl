@@ -361,6 +361,15 @@ fn clear_water(x: f32, y: f32) -> bool {
     return true;
 }
 
+// The clear-water bearing bonus b * max(0, 1 - |e| / w) for the angle term ta = -|e|.
+// Twin: `angle_bonus`.
+fn angle_bonus(ta: f32) -> f32 {
+    if (params.angle_bonus > 0.0) {
+        return params.angle_bonus * max(1.0 + ta / params.angle_bonus_width, 0.0);
+    }
+    return 0.0;
+}
+
 fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
     for (var k = 0u; k < NUM_TERMS; k++) {
         terms[k] = 0.0;
@@ -382,11 +391,13 @@ fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
         let par = veh[params.parent[v]];
         let f = formation_terms(par.s[0], par.s[1], par.s[2], s.s[0], s.s[1], params.desired_dist[v], params.desired_angle[v]);
         var gain = 1.0;
+        var bonus = 0.0;
         if (clear_water(s.s[0], s.s[1])) {
             gain = 1.0 + params.clear_water_gain;
+            bonus = angle_bonus(f.y);
         }
         terms[T_DISTANCE] = gain * f.x;
-        terms[T_ANGLE] = gain * f.y;
+        terms[T_ANGLE] = gain * f.y + bonus;
     }
     let share = params.formation_share;
     if (share > 0.0) {

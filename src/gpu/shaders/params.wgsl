@@ -88,4 +88,7 @@ struct Params {
     displaced_jitter: f32,
     clear_water_gain: f32,
     d_safe_leader: f32,
+    angle_bonus: f32,
+    // Radians.
+    angle_bonus_width: f32,
 }
