@@ -920,3 +920,106 @@ fn validation_matched_names_a_missing_file_or_bad_value_in_one_line() {
     let o = validation_matched(&[a.to_str().unwrap()]).unwrap();
     assert_input_error(&o, &["validation_matched.py", "usage"]);
 }
+
+/// Runs `scripts/near_best_spread.py` with `args` and a stand-in trainer at `trainer` (`None`,
+/// said on stderr, without python3).
+fn near_best_spread(args: &[&str], trainer: &std::path::Path) -> Option<std::process::Output> {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/near_best_spread.py");
+    let mut cmd = std::process::Command::new("python3");
+    cmd.arg(script).args(args).env("SHOAL_TRAINER", trainer);
+    output_unless_missing(cmd, script)
+}
+
+/// A run directory with `rows` of (step, success) in `validation.csv` and a checkpoint folder
+/// for each, and a stand-in trainer whose `eval --json` reports the checkpoint's step / 1000 as
+/// its angle and step / 100 000 as its distance.
+#[cfg(unix)]
+fn near_best_fixture(
+    d: &std::path::Path,
+    rows: &[(u64, f64)],
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    use std::os::unix::fs::PermissionsExt;
+    let run = d.join("run");
+    let mut text = String::from(
+        "step,wall_s,formation_steps,success_rate,collision_rate,formation_dist_rmse_m,formation_angle_rmse_deg,best\n",
+    );
+    for (step, success) in rows {
+        // A distance RMS over 3 m disqualifies (the step 12 500 row of the first test).
+        let dist = if *step == 12500 { 4.0 } else { 1.0 };
+        text += &format!("{step},1.0,32,{success},0.01,{dist},10.0,0\n");
+        std::fs::create_dir_all(run.join(format!("checkpoints/step_{step}"))).unwrap();
+    }
+    std::fs::write(run.join("validation.csv"), text).unwrap();
+    std::fs::write(run.join("config.toml"), "seed = 7\n").unwrap();
+    let trainer = d.join("trainer");
+    std::fs::write(
+        &trainer,
+        "#!/bin/sh\nwhile [ \"$1\" != --policy ]; do shift; done\ns=${2##*step_}\n\
+         echo \"{\\\"formation_angle_rmse_deg\\\": $(( s / 1000 )), \\\"formation_dist_rmse_m\\\": $(( s / 100000 ))}\"\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&trainer, std::fs::Permissions::from_mode(0o755)).unwrap();
+    (run, trainer)
+}
+
+#[cfg(unix)]
+#[test]
+fn near_best_spread_evaluates_only_the_checkpoints_within_the_margin_of_the_best() {
+    let d = common::TempDir::new("nbspread");
+    // Best 0.99 at 10 000 (12 500's 1.0 is over the distance line); within 1 point: 7 500
+    // (0.985) and 10 000, not 5 000 (0.97); with --max-step 7500 the best is 0.985 and 5 000
+    // falls out too.
+    let (run, trainer) = near_best_fixture(
+        &d,
+        &[(5000, 0.97), (7500, 0.985), (10000, 0.99), (12500, 1.0)],
+    );
+    let Some(o) = near_best_spread(&[run.to_str().unwrap()], &trainer) else {
+        return;
+    };
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert!(!out.contains("step 5000"), "{out}");
+    assert!(
+        out.contains("seed 7 step 7500 success 98.50 % angle 7.000 deg"),
+        "{out}"
+    );
+    assert!(
+        out.contains("seed 7 step 10000 success 99.00 % angle 10.000 deg"),
+        "{out}"
+    );
+    assert!(
+        out.contains("seed 7: 2 checkpoints within 1 points of the best; obstacle_free angle median 8.50 deg [7.00, 10.00]"),
+        "{out}"
+    );
+    let o = near_best_spread(&["--max-step", "7500", run.to_str().unwrap()], &trainer).unwrap();
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        out.contains("seed 7: 1 checkpoints within 1 points"),
+        "{out}"
+    );
+    assert!(
+        !out.contains("step 5000") && !out.contains("step 10000"),
+        "{out}"
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn near_best_spread_names_a_missing_checkpoint_or_bad_argument_in_one_line() {
+    let d = common::TempDir::new("nbspread-bad");
+    let (run, trainer) = near_best_fixture(&d, &[(5000, 0.97), (7500, 0.99)]);
+    std::fs::remove_dir(run.join("checkpoints/step_7500")).unwrap();
+    let Some(o) = near_best_spread(&[run.to_str().unwrap()], &trainer) else {
+        return;
+    };
+    assert_input_error(&o, &["checkpoints/step_7500", "missing"]);
+    assert!(o.stdout.is_empty(), "nothing printed before the error");
+    let o = near_best_spread(&["--within", "5", run.to_str().unwrap()], &trainer).unwrap();
+    assert_input_error(&o, &["--within", "[0, 1]"]);
+    let o = near_best_spread(&["--max-step", "many", run.to_str().unwrap()], &trainer).unwrap();
+    assert_input_error(&o, &["--max-step", "many"]);
+    let o = near_best_spread(&[d.join("nothing").to_str().unwrap()], &trainer).unwrap();
+    assert_input_error(&o, &["nothing/validation.csv"]);
+    let o = near_best_spread(&[], &trainer).unwrap();
+    assert_input_error(&o, &["usage"]);
+}

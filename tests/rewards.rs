@@ -461,7 +461,11 @@ fn angle_bonus_rewards_a_followers_bearing_near_its_slot_only_in_clear_water() {
                 } else {
                     0.0
                 };
-                assert_eq!(reach, v == 1 || width > 30.0, "F{v} in the {width} deg tent");
+                assert_eq!(
+                    reach,
+                    v == 1 || width > 30.0,
+                    "F{v} in the {width} deg tent"
+                );
                 assert_eq!(f[v].0, f0[v].0, "the distance term is untouched");
                 assert!(
                     (f[v].1 - f0[v].1 - want).abs() < 1e-6,

@@ -1,0 +1,138 @@
+#!/usr/bin/env python3
+"""How much the checkpoint choice moves a metric: every checkpoint whose validation success is
+within WITHIN of its run's best among those that qualify (formation distance RMS within
+`train.validate_max_dist_rmse`, 3 m by default: the candidates the selection rule chooses among,
+ties of 256 validation episodes apart), each evaluated on a scenario group, with the median and
+range per run.
+
+    python3 scripts/near_best_spread.py [--within 0.01] [--scenario obstacle_free] \
+        [--max-step N] [--max-dist 3.0] [--trainer BIN] RUN...
+
+A run is a training run directory (`validation.csv` and `checkpoints/step_*`). `--max-step` reads
+only the validations up to that step (a budget matched to another run). The trainer is
+`$SHOAL_TRAINER`, else `target/release/trainer`. Prints one line per checkpoint
+(`seed step success angle distance`) and one summary line per run; bad input is one error line
+naming the file or argument, exit code 2, before any output.
+"""
+import csv, json, os, statistics, subprocess, sys
+from pathlib import Path
+
+
+def fail(msg):
+    print(f"near_best_spread.py: {msg}", file=sys.stderr)
+    sys.exit(2)
+
+
+def parse_args(argv):
+    opts = {"within": 0.01, "scenario": "obstacle_free", "max_step": None, "max_dist": 3.0,
+            "trainer": os.environ.get("SHOAL_TRAINER", "target/release/trainer")}
+    runs, i = [], 0
+    usage = ("usage: near_best_spread.py [--within W] [--scenario S] [--max-step N] [--max-dist M] "
+             "[--trainer BIN] RUN...")
+    while i < len(argv):
+        a = argv[i]
+        if a in ("--within", "--scenario", "--max-step", "--max-dist", "--trainer"):
+            if i + 1 >= len(argv):
+                fail(f"{a}: needs a value; {usage}")
+            v = argv[i + 1]
+            i += 2
+            if a == "--within":
+                try:
+                    opts["within"] = float(v)
+                except ValueError:
+                    fail(f"--within: `{v}` is not a number")
+                if not 0.0 <= opts["within"] <= 1.0:
+                    fail(f"--within: must be in [0, 1] (a success-rate difference), got {v}")
+            elif a == "--max-dist":
+                try:
+                    opts["max_dist"] = float(v)
+                except ValueError:
+                    fail(f"--max-dist: `{v}` is not a number")
+            elif a == "--max-step":
+                if not v.isdigit():
+                    fail(f"--max-step: `{v}` is not a whole number of steps")
+                opts["max_step"] = int(v)
+            else:
+                opts[a[2:]] = v
+        elif a.startswith("--"):
+            fail(f"unknown option {a}; {usage}")
+        else:
+            runs.append(Path(a))
+            i += 1
+    if not runs:
+        fail(usage)
+    return opts, runs
+
+
+def read_validation(run, max_step):
+    """(step, success, distance RMS) rows of `run/validation.csv` up to `max_step`."""
+    path = run / "validation.csv"
+    try:
+        text = path.read_text()
+    except OSError as e:
+        fail(f"{path}: {e.strerror or e}")
+    rows = []
+    for n, r in enumerate(csv.DictReader(text.splitlines()), start=2):
+        try:
+            step, success = int(r["step"]), float(r["success_rate"])
+            dist = float(r["formation_dist_rmse_m"])
+        except (KeyError, TypeError, ValueError):
+            fail(f"{path}: line {n}: `step`, `success_rate` and `formation_dist_rmse_m` must be numbers")
+        if max_step is None or step <= max_step:
+            rows.append((step, success, dist))
+    if not rows:
+        fail(f"{path}: no validation rows" + (f" up to step {max_step}" if max_step else ""))
+    return rows
+
+
+def near_best(rows, within, max_dist):
+    """(step, success) of the qualified rows (distance RMS <= `max_dist`; all rows while none
+    qualifies) whose success is within `within` of the best, in step order."""
+    qualified = [r for r in rows if r[2] <= max_dist] or rows
+    best = max(s for _, s, _ in qualified)
+    return [(st, s) for st, s, _ in qualified if s >= best - within - 1e-12]
+
+
+def run_seed(run):
+    cfg = run / "config.toml"
+    try:
+        for line in cfg.read_text().splitlines():
+            if line.startswith("seed"):
+                return line.split("=", 1)[1].strip()
+    except OSError:
+        pass
+    return run.name
+
+
+def main():
+    opts, runs = parse_args(sys.argv[1:])
+    plans = []
+    for run in runs:
+        picked = near_best(read_validation(run, opts["max_step"]), opts["within"], opts["max_dist"])
+        for st, _ in picked:
+            ck = run / "checkpoints" / f"step_{st}"
+            if not ck.is_dir():
+                fail(f"{ck}: missing (the run must keep its checkpoints)")
+        plans.append((run, picked))
+    for run, picked in plans:
+        seed, angles, dists = run_seed(run), [], []
+        for st, s in picked:
+            cmd = [opts["trainer"], "eval", "--policy", str(run / "checkpoints" / f"step_{st}"),
+                   "--scenario", opts["scenario"], "--json"]
+            try:
+                out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+                j = json.loads(out)
+                a, d = float(j["formation_angle_rmse_deg"]), float(j["formation_dist_rmse_m"])
+            except (OSError, subprocess.CalledProcessError, ValueError, KeyError) as e:
+                fail(f"{' '.join(cmd)}: {getattr(e, 'stderr', None) or e}".strip())
+            angles.append(a)
+            dists.append(d)
+            print(f"seed {seed} step {st} success {100 * s:.2f} % angle {a:.3f} deg distance {d:.3f} m")
+        print(f"seed {seed}: {len(picked)} checkpoints within {100 * opts['within']:g} points of the "
+              f"best; {opts['scenario']} angle median {statistics.median(angles):.2f} deg "
+              f"[{min(angles):.2f}, {max(angles):.2f}], distance median "
+              f"{statistics.median(dists):.2f} m [{min(dists):.2f}, {max(dists):.2f}]")
+
+
+if __name__ == "__main__":
+    main()
