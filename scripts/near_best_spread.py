@@ -6,7 +6,12 @@ ties of 256 validation episodes apart), each evaluated on a scenario group, with
 range per run.
 
     python3 scripts/near_best_spread.py [--within 0.01] [--scenario obstacle_free] \
-        [--max-step N] [--max-dist 3.0] [--trainer BIN] RUN...
+        [--max-step N] [--max-dist 3.0] [--rank-clear N] [--trainer BIN] RUN...
+
+With `--rank-clear N` each candidate also runs N random episodes of the run's own distribution
+without obstacles or current, on its validation seed (run seed + 500 009, which no evaluation
+uses), and the candidate with the lowest angle RMS there is named: a selection rule that breaks
+the ties of validation success by the formation in clear water, tried offline.
 
 A run is a training run directory (`validation.csv` and `checkpoints/step_*`). `--max-step` reads
 only the validations up to that step (a budget matched to another run). The trainer is
@@ -25,13 +30,14 @@ def fail(msg):
 
 def parse_args(argv):
     opts = {"within": 0.01, "scenario": "obstacle_free", "max_step": None, "max_dist": 3.0,
+            "rank_clear": 0,
             "trainer": os.environ.get("SHOAL_TRAINER", "target/release/trainer")}
     runs, i = [], 0
     usage = ("usage: near_best_spread.py [--within W] [--scenario S] [--max-step N] [--max-dist M] "
-             "[--trainer BIN] RUN...")
+             "[--rank-clear N] [--trainer BIN] RUN...")
     while i < len(argv):
         a = argv[i]
-        if a in ("--within", "--scenario", "--max-step", "--max-dist", "--trainer"):
+        if a in ("--within", "--scenario", "--max-step", "--max-dist", "--rank-clear", "--trainer"):
             if i + 1 >= len(argv):
                 fail(f"{a}: needs a value; {usage}")
             v = argv[i + 1]
@@ -48,10 +54,10 @@ def parse_args(argv):
                     opts["max_dist"] = float(v)
                 except ValueError:
                     fail(f"--max-dist: `{v}` is not a number")
-            elif a == "--max-step":
+            elif a in ("--max-step", "--rank-clear"):
                 if not v.isdigit():
-                    fail(f"--max-step: `{v}` is not a whole number of steps")
-                opts["max_step"] = int(v)
+                    fail(f"{a}: `{v}` is not a whole number")
+                opts[a[2:].replace("-", "_")] = int(v)
             else:
                 opts[a[2:]] = v
         elif a.startswith("--"):
@@ -93,6 +99,19 @@ def near_best(rows, within, max_dist):
     return [(st, s) for st, s, _ in qualified if s >= best - within - 1e-12]
 
 
+def evaluate(cmd):
+    """(angle, distance) of one `trainer eval --json`; any failure is the one error line."""
+    try:
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+        j = json.loads(out)
+        return float(j["formation_angle_rmse_deg"]), float(j["formation_dist_rmse_m"])
+    except (OSError, subprocess.CalledProcessError, ValueError, KeyError) as e:
+        fail(f"{' '.join(cmd)}: {getattr(e, 'stderr', None) or e}".strip().replace("\n", " "))
+
+
+VALIDATION_SALT = 500_009
+
+
 def run_seed(run):
     cfg = run / "config.toml"
     try:
@@ -116,22 +135,31 @@ def main():
         plans.append((run, picked))
     for run, picked in plans:
         seed, angles, dists = run_seed(run), [], []
+        clear = []
         for st, s in picked:
-            cmd = [opts["trainer"], "eval", "--policy", str(run / "checkpoints" / f"step_{st}"),
-                   "--scenario", opts["scenario"], "--json"]
-            try:
-                out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
-                j = json.loads(out)
-                a, d = float(j["formation_angle_rmse_deg"]), float(j["formation_dist_rmse_m"])
-            except (OSError, subprocess.CalledProcessError, ValueError, KeyError) as e:
-                fail(f"{' '.join(cmd)}: {getattr(e, 'stderr', None) or e}".strip())
+            ck = str(run / "checkpoints" / f"step_{st}")
+            a, d = evaluate([opts["trainer"], "eval", "--policy", ck, "--scenario", opts["scenario"],
+                             "--json"])
             angles.append(a)
             dists.append(d)
-            print(f"seed {seed} step {st} success {100 * s:.2f} % angle {a:.3f} deg distance {d:.3f} m")
+            line = f"seed {seed} step {st} success {100 * s:.2f} % angle {a:.3f} deg distance {d:.3f} m"
+            if opts["rank_clear"]:
+                vseed = (int(seed) if seed.isdigit() else 0) + VALIDATION_SALT
+                ca, _ = evaluate([opts["trainer"], "eval", "--policy", ck, "--episodes",
+                                  str(opts["rank_clear"]), "--seed", str(vseed), "--set",
+                                  "obstacles.count=0", "--set", "obstacles.count_min=0", "--set",
+                                  "obstacles.on_path=0", "--set", "current.enabled=false", "--json"])
+                clear.append((ca, st, a, d))
+                line += f" clear-water angle {ca:.3f} deg"
+            print(line)
         print(f"seed {seed}: {len(picked)} checkpoints within {100 * opts['within']:g} points of the "
               f"best; {opts['scenario']} angle median {statistics.median(angles):.2f} deg "
               f"[{min(angles):.2f}, {max(angles):.2f}], distance median "
               f"{statistics.median(dists):.2f} m [{min(dists):.2f}, {max(dists):.2f}]")
+        if clear:
+            ca, st, a, d = min(clear)
+            print(f"seed {seed}: lowest clear-water angle {ca:.2f} deg at step {st}: "
+                  f"{opts['scenario']} angle {a:.2f} deg, distance {d:.2f} m")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ pairs within ±5 points (issue 13, item 5). Stdlib only; one JSON object with --
 
     python3 scripts/validation_stats.py RUN [RUN ...] [--json]
 """
-import json
+import math, json
 import pathlib
 import statistics
 import sys
@@ -28,13 +28,25 @@ def after_convergence(success, level=0.90):
     return start, [abs(success[i + 1] - success[i]) * 100 for i in range(start, len(success) - 1)]
 
 
-def pick_best(rows, max_rmse=3.0, success="success_rate", rmse="formation_dist_rmse_m"):
+def pick_best(rows, max_rmse=3.0, success="success_rate", rmse="formation_dist_rmse_m",
+              clear_margin=None):
     """The training's rule (train::validate): the highest success among rows whose formation
-    distance RMS is within max_rmse (the earliest on ties), else the lowest RMS."""
+    distance RMS is within max_rmse (the earliest on ties), else the lowest RMS. With
+    `clear_margin` (a run with `train.validate_clear_episodes`, its `validate_success_margin`):
+    among the qualified rows within that margin of the best success, the lowest
+    `clear_angle_rmse_deg` (NaN or missing last; the earliest on ties)."""
     ok = [r for r in rows if float(r[rmse]) <= max_rmse]
-    if ok:
-        return max(ok, key=lambda r: (float(r[success]), -int(r["step"])))
-    return min(rows, key=lambda r: float(r[rmse]))
+    if not ok:
+        return min(rows, key=lambda r: float(r[rmse]))
+    top = max(ok, key=lambda r: (float(r[success]), -int(r["step"])))
+    if clear_margin is None:
+        return top
+
+    def angle(r):
+        a = float(r.get("clear_angle_rmse_deg", "nan"))
+        return math.inf if math.isnan(a) else a
+    floor = float(top[success]) - clear_margin - 1e-12
+    return min((r for r in ok if float(r[success]) >= floor), key=lambda r: (angle(r), int(r["step"])))
 
 
 def stats(run):

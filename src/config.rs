@@ -499,6 +499,17 @@ pub struct TrainConfig {
     /// A checkpoint counts as best only with a validation formation distance RMS within this, m
     /// (success alone would pick followers that never form up; `train::validate`) (default: 3.0)
     pub validate_max_dist_rmse: f32,
+    /// Episodes in clear water (no obstacles, current, delay or navigation error; starts and
+    /// targets by the run's own law, as `trainer eval --set obstacles.count=0 …` runs them) of
+    /// the deterministic validation at every checkpoint, on the validation seed; their formation
+    /// angle RMS (`clear_angle_rmse_deg` in `validation.csv`) breaks the ties of validation
+    /// success: among the qualified checkpoints within `validate_success_margin` of the best
+    /// success, the lowest clear-water angle is best (`train::validate`, MODEL.md); 0 = the rule
+    /// on success alone (default: 0)
+    pub validate_clear_episodes: u32,
+    /// With `validate_clear_episodes > 0`: how far below the best validation success (a rate,
+    /// 0.01 = one point) a checkpoint still counts as tied (default: 0.01)
+    pub validate_success_margin: f32,
     /// Which actor the validation, the final evaluation, `trainer eval`/`export` of the run and
     /// `Policy.load` use: "target" (the Polyak-averaged one; steadier, RESULTS) or "online"
     /// (default: "target")
@@ -534,6 +545,8 @@ impl Default for TrainConfig {
             eval_episodes: 256,
             validate_episodes: 0,
             validate_max_dist_rmse: 3.0,
+            validate_clear_episodes: 0,
+            validate_success_margin: 0.01,
             eval_actor: EvalActor::Target,
             obstacles_from_step: 0,
             guide_envs: 0,
@@ -1241,6 +1254,18 @@ impl Config {
             1e4,
         )?;
         range(
+            "train.validate_clear_episodes",
+            t.validate_clear_episodes as f64,
+            0.0,
+            MAX_EPISODES as f64,
+        )?;
+        range(
+            "train.validate_success_margin",
+            t.validate_success_margin as f64,
+            0.0,
+            1.0,
+        )?;
+        range(
             "train.obstacles_from_step",
             t.obstacles_from_step as f64,
             0.0,
@@ -1331,6 +1356,19 @@ impl Config {
     pub fn to_standard_episodes(&mut self) {
         self.obstacles = ObstacleConfig::default();
         self.env.displaced_fraction = 0.0;
+    }
+
+    /// The clear-water episodes of `train.validate_clear_episodes`: the standard episodes with no
+    /// obstacle, current, delay or navigation error (what `trainer eval --set obstacles.count=0
+    /// --set obstacles.count_min=0 --set obstacles.on_path=0` runs).
+    pub fn to_clear_water_episodes(&mut self) {
+        self.to_standard_episodes();
+        self.obstacles.count = 0;
+        self.obstacles.count_min = Some(0);
+        self.obstacles.on_path = 0;
+        self.current.enabled = false;
+        self.delay.enabled = false;
+        self.nav_error.enabled = false;
     }
 
     /// Whether the observation holds `part`.

@@ -68,7 +68,7 @@ fn every_checkpoint_is_validated_and_the_best_is_evaluated_and_loaded() {
     let marked: Vec<u64> = text
         .lines()
         .skip(1)
-        .filter(|l| l.ends_with(",1"))
+        .filter(|l| l.split(',').nth(7) == Some("1"))
         .map(|l| l.split(',').next().unwrap().parse().unwrap())
         .collect();
     assert_eq!(*marked.last().unwrap(), best.step);
@@ -102,6 +102,61 @@ fn every_checkpoint_is_validated_and_the_best_is_evaluated_and_loaded() {
     let jb: serde_json::Value = serde_json::from_slice(&b.stdout).unwrap();
     assert_eq!(ja["success_rate"], jb["success_rate"]);
     assert_eq!(ja["mean_return"], jb["mean_return"]);
+}
+
+#[test]
+fn clear_water_validation_logs_the_angle_trainer_eval_measures_and_breaks_the_ties_by_it() {
+    let dir = TempDir::new("val-clear");
+    // A margin of 1: every qualified checkpoint ties, so the lowest clear-water angle is best.
+    // Episodes long enough to form up (TINY's 40 decisions end before it).
+    let cfg = TINY.replace("max_steps = 40", "max_steps = 200").replace(
+        "validate_episodes = 6\n",
+        "validate_episodes = 6\nvalidate_clear_episodes = 5\nvalidate_success_margin = 1.0\n",
+    );
+    let (run, _) = train(&dir, &cfg, &["--seed", "11"]);
+    let rows = validate::read(&run.join("validation.csv")).unwrap();
+    assert_eq!(rows.len(), 4);
+    assert!(rows.iter().all(|r| r.clear_angle.is_finite()), "{rows:?}");
+    let lowest = rows
+        .iter()
+        .filter(|r| r.dist_rmse <= 1000.0)
+        .min_by(|a, b| a.clear_angle.total_cmp(&b.clear_angle))
+        .unwrap();
+    assert_eq!(best_step(&run), lowest.step);
+    let rule = validate::Rule {
+        max_dist_rmse: 1000.0,
+        clear_margin: Some(1.0),
+    };
+    assert_eq!(validate::best_by(&rows, &rule).unwrap().step, lowest.step);
+    // The same five episodes as `trainer eval` of the checkpoint on the validation seed with no
+    // obstacle (and no current, delay or navigation error, eval's default).
+    let r = &rows[1];
+    let ck = run.join(format!("checkpoints/step_{}", r.step));
+    let seed = validate::validation_seed(11).to_string();
+    let o = trainer(&[
+        "eval",
+        "--policy",
+        ck.to_str().unwrap(),
+        "--episodes",
+        "5",
+        "--seed",
+        &seed,
+        "--set",
+        "obstacles.count=0",
+        "--set",
+        "obstacles.count_min=0",
+        "--set",
+        "obstacles.on_path=0",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let a = j["formation_angle_rmse_deg"].as_f64().unwrap();
+    assert!(
+        (a - r.clear_angle).abs() < 1e-9,
+        "eval {a} vs validation {}",
+        r.clear_angle
+    );
 }
 
 #[test]
@@ -147,12 +202,14 @@ fn the_best_needs_the_followers_in_formation() {
         wall_s: 1.0,
         success: 0.9,
         dist_rmse: 150.0,
+        clear_angle: f64::NAN,
     };
     let near = Row {
         step: 2,
         wall_s: 2.0,
         success: 0.4,
         dist_rmse: 2.0,
+        clear_angle: f64::NAN,
     };
     assert!(near.beats(&far, 3.0) && !far.beats(&near, 3.0));
     assert!(

@@ -8,7 +8,14 @@
 //! target while they trail behind, which counts as a success), so a checkpoint qualifies only with
 //! a formation distance RMS within `train.validate_max_dist_rmse`; among qualified checkpoints the
 //! highest success wins, and while none qualifies, the lowest distance RMS (the earliest of
-//! equals in both).
+//! equals in both). With `train.validate_clear_episodes > 0` every checkpoint also runs that
+//! many clear-water episodes (no obstacles, current, delay or navigation error) on the same seed,
+//! and the ties of success are broken by their formation angle RMS: among the qualified
+//! checkpoints within `train.validate_success_margin` of the best success, the lowest clear-water
+//! angle wins (the earliest of equals). 256 validation episodes tell success apart by about one
+//! point, so without this the pick among near-equal checkpoints is a draw, and their followers'
+//! steady bearing offsets differ by several degrees (RESULTS.md, "The checkpoint lottery"). The
+//! pointer may then return to an earlier checkpoint, so every checkpoint is kept.
 //!
 //! The validation seed is derived from the run seed and differs from the final evaluation's
 //! (`seed + 1 000 003`) and from `trainer eval`'s default, so the checkpoint is chosen on episodes
@@ -29,7 +36,7 @@ use crate::runlog::rundir::{BEST, VALIDATION_CSV, point};
 pub const VALIDATION_SALT: u64 = 500_009;
 
 /// The columns of `validation.csv`.
-pub const HEADER: &str = "step,wall_s,formation_steps,success_rate,collision_rate,formation_dist_rmse_m,formation_angle_rmse_deg,best";
+pub const HEADER: &str = "step,wall_s,formation_steps,success_rate,collision_rate,formation_dist_rmse_m,formation_angle_rmse_deg,best,clear_angle_rmse_deg";
 
 /// The validation episodes' seed of a run with seed `seed`.
 pub fn validation_seed(seed: u64) -> u64 {
@@ -47,6 +54,28 @@ pub struct Row {
     pub success: f64,
     /// Formation distance RMS after form-up on them, m (NaN when no episode lasted that long).
     pub dist_rmse: f64,
+    /// Formation angle RMS on the clear-water episodes, degrees (NaN without them).
+    pub clear_angle: f64,
+}
+
+/// How the best checkpoint is chosen (the module doc).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rule {
+    /// `train.validate_max_dist_rmse`.
+    pub max_dist_rmse: f64,
+    /// `train.validate_success_margin` when clear-water episodes break the ties, else `None`.
+    pub clear_margin: Option<f64>,
+}
+
+impl Rule {
+    /// The rule of a run's config.
+    pub fn of(cfg: &Config) -> Rule {
+        Rule {
+            max_dist_rmse: cfg.train.validate_max_dist_rmse as f64,
+            clear_margin: (cfg.train.validate_clear_episodes > 0)
+                .then_some(cfg.train.validate_success_margin as f64),
+        }
+    }
 }
 
 impl Row {
@@ -73,8 +102,11 @@ pub struct Validator {
     csv: PathBuf,
     /// Wall time of earlier invocations (a resumed run), s.
     earlier_wall_s: f64,
-    /// `train.validate_max_dist_rmse`.
-    max_dist_rmse: f64,
+    /// Clear-water episodes per checkpoint (`train.validate_clear_episodes`).
+    clear_episodes: usize,
+    rule: Rule,
+    /// Every row so far (the tie rule may return to an earlier one).
+    rows: Vec<Row>,
     best: Option<Row>,
 }
 
@@ -97,8 +129,8 @@ impl Validator {
         } else {
             Vec::new()
         };
-        let max_dist_rmse = cfg.train.validate_max_dist_rmse as f64;
-        let best = best_of(&rows, max_dist_rmse);
+        let rule = Rule::of(cfg);
+        let best = best_by(&rows, &rule);
         let pointer = run_dir.join("checkpoints").join(BEST);
         match &best {
             Some(b) => point(run_dir, BEST, b.step)?,
@@ -115,7 +147,9 @@ impl Validator {
             seed: validation_seed(cfg.seed),
             csv,
             earlier_wall_s,
-            max_dist_rmse,
+            clear_episodes: cfg.train.validate_clear_episodes as usize,
+            rule,
+            rows,
             best,
         }))
     }
@@ -132,22 +166,32 @@ impl Validator {
         wall_s: f64,
     ) -> Result<(Row, crate::eval::EvalMetrics), InputError> {
         let m = evaluate(cfg, agents, device, self.episodes, self.seed)?;
+        let clear_angle = if self.clear_episodes > 0 {
+            let mut clear = cfg.clone();
+            clear.to_clear_water_episodes();
+            let c = evaluate(&clear, agents, device, self.clear_episodes, self.seed)?;
+            c.formation_angle_rmse_deg.value
+        } else {
+            f64::NAN
+        };
         let row = Row {
             step,
             wall_s: self.earlier_wall_s + wall_s,
             success: m.success_rate.value,
             dist_rmse: m.formation_dist_rmse_m.value,
+            clear_angle,
         };
-        let better = self
-            .best
-            .as_ref()
-            .is_none_or(|b| row.beats(b, self.max_dist_rmse));
-        if better {
-            point(run_dir, BEST, step)?;
-            self.best = Some(row.clone());
+        self.rows.push(row.clone());
+        let best = best_by(&self.rows, &self.rule);
+        if best.as_ref().map(|b| b.step) != self.best.as_ref().map(|b| b.step) {
+            if let Some(b) = &best {
+                point(run_dir, BEST, b.step)?;
+            }
+            self.best = best;
         }
+        let better = self.best.as_ref().is_some_and(|b| b.step == step);
         let line = format!(
-            "{},{:.3},{},{},{},{},{},{}\n",
+            "{},{:.3},{},{},{},{},{},{},{}\n",
             step,
             row.wall_s,
             step * cfg.envs as u64,
@@ -155,7 +199,8 @@ impl Validator {
             m.collision_rate.value,
             m.formation_dist_rmse_m.value,
             m.formation_angle_rmse_deg.value,
-            better as u8
+            better as u8,
+            clear_angle
         );
         let mut f = std::fs::OpenOptions::new()
             .append(true)
@@ -188,6 +233,11 @@ pub fn read(csv: &Path) -> Result<Vec<Row>, InputError> {
                 wall_s: f.get(1)?.parse().ok()?,
                 success: f.get(3)?.parse().ok()?,
                 dist_rmse: f.get(5)?.parse().ok()?,
+                // Logs written before the column have eight.
+                clear_angle: match f.get(8) {
+                    None | Some(&"") => f64::NAN,
+                    Some(v) => v.parse().ok()?,
+                },
             })
         })();
         match parsed {
@@ -204,7 +254,7 @@ pub fn read(csv: &Path) -> Result<Vec<Row>, InputError> {
     Ok(rows)
 }
 
-/// The best row (see the module doc), the earliest of equals.
+/// The best row on success alone (see the module doc), the earliest of equals.
 pub fn best_of(rows: &[Row], max_dist_rmse: f64) -> Option<Row> {
     let mut best: Option<&Row> = None;
     for r in rows {
@@ -213,6 +263,37 @@ pub fn best_of(rows: &[Row], max_dist_rmse: f64) -> Option<Row> {
         }
     }
     best.cloned()
+}
+
+/// The best row under `rule`: [`best_of`], then, with clear-water episodes and a qualified best,
+/// the lowest clear-water angle among the qualified rows within the margin of its success (a
+/// row without one ranks last; the earliest of equals).
+pub fn best_by(rows: &[Row], rule: &Rule) -> Option<Row> {
+    let top = best_of(rows, rule.max_dist_rmse)?;
+    let Some(margin) = rule.clear_margin else {
+        return Some(top);
+    };
+    if !(top.dist_rmse <= rule.max_dist_rmse) {
+        return Some(top);
+    }
+    let floor = top.success - margin - 1e-12;
+    let key = |r: &Row| {
+        if r.clear_angle.is_nan() {
+            f64::INFINITY
+        } else {
+            r.clear_angle
+        }
+    };
+    let mut pick: Option<&Row> = None;
+    for r in rows {
+        if r.dist_rmse <= rule.max_dist_rmse
+            && r.success >= floor
+            && pick.is_none_or(|p| key(r) < key(p))
+        {
+            pick = Some(r);
+        }
+    }
+    pick.cloned().or(Some(top))
 }
 
 #[cfg(test)]
@@ -225,7 +306,37 @@ mod tests {
             wall_s: step as f64,
             success,
             dist_rmse,
+            clear_angle: f64::NAN,
         }
+    }
+
+    fn clear(mut r: Row, angle: f64) -> Row {
+        r.clear_angle = angle;
+        r
+    }
+
+    #[test]
+    fn clear_water_breaks_the_ties_of_success_within_the_margin_only_among_qualified_rows() {
+        let rows = [
+            clear(row(1, 0.97, 1.0), 0.5), // 2 points below the best: out of the margin
+            clear(row(2, 0.99, 1.0), 4.0), // the best success
+            clear(row(3, 0.985, 1.0), 1.5), // within one point, the lowest angle
+            clear(row(4, 0.995, 5.0), 0.1), // more success, out of formation: never best
+            clear(row(5, 0.98, 1.0), 1.5), // as low as step 3, later
+            row(6, 0.99, 1.0),             // no clear-water angle: last
+        ];
+        let rule = |m: Option<f64>| Rule {
+            max_dist_rmse: 3.0,
+            clear_margin: m,
+        };
+        assert_eq!(best_by(&rows, &rule(None)).unwrap().step, 2);
+        assert_eq!(best_by(&rows, &rule(Some(0.01))).unwrap().step, 3);
+        assert_eq!(best_by(&rows, &rule(Some(0.05))).unwrap().step, 1);
+        assert_eq!(best_by(&rows, &rule(Some(0.0))).unwrap().step, 2);
+        // While nothing qualifies, the closest formation as before.
+        let far = [clear(row(1, 0.9, 9.0), 1.0), clear(row(2, 0.5, 4.0), 3.0)];
+        assert_eq!(best_by(&far, &rule(Some(0.5))).unwrap().step, 2);
+        assert_eq!(best_by(&[], &rule(Some(0.01))), None);
     }
 
     #[test]
@@ -261,15 +372,17 @@ mod tests {
         let e = read(&f).unwrap_err().to_string();
         assert!(e.contains("line 3"), "{e}");
         std::fs::write(&f, format!("{HEADER}\n10,1.5,320,0.5,0.1,2,3,1\n")).unwrap();
+        // A log from before the clear-water column: eight fields, no clear-water angle.
+        let r = read(&f).unwrap();
+        assert_eq!(r.len(), 1);
         assert_eq!(
-            read(&f).unwrap(),
-            vec![Row {
-                step: 10,
-                wall_s: 1.5,
-                success: 0.5,
-                dist_rmse: 2.0
-            }]
+            (r[0].step, r[0].wall_s, r[0].success, r[0].dist_rmse),
+            (10, 1.5, 0.5, 2.0)
         );
+        assert!(r[0].clear_angle.is_nan());
+        // A row with the clear-water column (logs since it was added).
+        std::fs::write(&f, format!("{HEADER}\n10,1.5,320,0.5,0.1,2,3,1,2.25\n")).unwrap();
+        assert_eq!(read(&f).unwrap()[0].clear_angle, 2.25);
         std::fs::remove_dir_all(&d).unwrap();
     }
 }
