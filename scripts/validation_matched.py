@@ -25,6 +25,9 @@ base, new, seeds = sys.argv[1], sys.argv[2], sys.argv[3:]
 NEED = ("step", "best", "success_rate", "collision_rate", "formation_dist_rmse_m", "formation_angle_rmse_deg")
 
 
+KEPT = {}
+
+
 def load(d, s):
     """seed_S/validation.csv of folder d, by step; checked whole, so bad input stops before output."""
     path = f"{d}/seed_{s}/validation.csv"
@@ -46,7 +49,19 @@ def load(d, s):
                 fail(f"{path}: line {i}, `{c}` = `{r[c]}` is not a number")
     if not any(r["best"] == "1" for r in rows):
         fail(f"{path}: no checkpoint marked best")
-    return {int(float(r["step"])): r for r in rows}
+    by_step = {int(float(r["step"])): r for r in rows}
+    # The checkpoint the run keeps: seed_S/best_checkpoint.txt (the run's checkpoints/best) where
+    # it was copied, since the clear-water tie rule can return the pointer to an earlier row;
+    # else the last row marked best.
+    kept = max(k for k, r in by_step.items() if r["best"] == "1")
+    bc = f"{d}/seed_{s}/best_checkpoint.txt"
+    if os.path.exists(bc):
+        text = open(bc).read().strip()
+        if not text.startswith("step_") or not text[5:].isdigit() or int(text[5:]) not in by_step:
+            fail(f"{bc}: `{text}` is not `step_<a validated step>`")
+        kept = int(text[5:])
+    KEPT[(d, s)] = kept
+    return by_step
 
 
 cols = [("success_rate", 100, "%"), ("collision_rate", 100, "%"), ("formation_dist_rmse_m", 1, "m"), ("formation_angle_rmse_deg", 1, "deg")]
@@ -63,7 +78,7 @@ for s in seeds:
         bs = " / ".join(f"{mean(b, c, k):.2f}" for c, k, _ in cols)
         ns = " / ".join(f"{mean(n, c, k):.2f}" for c, k, _ in cols)
         print(f"  steps {lo:>6}-{hi:<6} ({len(st):2d})  {LA}: {bs}   {LB}: {ns}")
-    for name, d in ((LA, b), (LB, n)):
-        best = [d[k] for k in sorted(d) if d[k]["best"] == "1"][-1]   # the checkpoint the run keeps
+    for name, d, folder in ((LA, b, base), (LB, n, new)):
+        best = d[KEPT[(folder, s)]]   # the checkpoint the run keeps
         print(f"  kept checkpoint {name}: step {best['step']} {float(best['success_rate'])*100:.1f} % success, {float(best['collision_rate'])*100:.1f} % collisions, {float(best['formation_dist_rmse_m']):.2f} m, {float(best['formation_angle_rmse_deg']):.2f} deg")
 print("columns: success % / collisions % / distance RMS m / angle RMS deg, mean over the window's matched validations (256 episodes each)")
