@@ -1023,3 +1023,30 @@ fn near_best_spread_names_a_missing_checkpoint_or_bad_argument_in_one_line() {
     let o = near_best_spread(&[], &trainer).unwrap();
     assert_input_error(&o, &["usage"]);
 }
+
+#[test]
+fn validation_matched_keeps_the_checkpoint_best_checkpoint_txt_names() {
+    let d = common::TempDir::new("vmatched-kept");
+    let (a, b) = (d.join("a"), d.join("b"));
+    validation_csv(&a, &[(10000, 0.5, 1), (12500, 0.7, 1)]);
+    validation_csv(&b, &[(10000, 0.8, 1), (12500, 0.9, 1)]);
+    // The tie rule returned b's pointer to its first row after marking the second.
+    std::fs::write(b.join("seed_1/best_checkpoint.txt"), "step_10000\n").unwrap();
+    let Some(o) = validation_matched(&[a.to_str().unwrap(), b.to_str().unwrap(), "1"]) else {
+        return;
+    };
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        out.contains("kept checkpoint a: step 12500 70.0 %"),
+        "{out}"
+    );
+    assert!(
+        out.contains("kept checkpoint b: step 10000 80.0 %"),
+        "{out}"
+    );
+    std::fs::write(b.join("seed_1/best_checkpoint.txt"), "step_7500\n").unwrap();
+    let o = validation_matched(&[a.to_str().unwrap(), b.to_str().unwrap(), "1"]).unwrap();
+    assert_input_error(&o, &["b/seed_1/best_checkpoint.txt", "step_7500"]);
+    assert!(o.stdout.is_empty(), "nothing printed before the error");
+}
