@@ -468,6 +468,14 @@ fn set_overrides_any_key_validated_like_a_config_file_and_is_recorded() {
             "`reward.clear_water_gain`: must be in [0, 10]",
         ),
         (
+            "train.validate_clear_episodes=2000000",
+            "`train.validate_clear_episodes`: must be in [0, 1000000]",
+        ),
+        (
+            "train.validate_success_margin=1.5",
+            "`train.validate_success_margin`: must be in [0, 1]",
+        ),
+        (
             "reward.angle_bonus=-0.1",
             "`reward.angle_bonus`: must be in [0, 10]",
         ),
