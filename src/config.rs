@@ -334,6 +334,13 @@ pub enum ObsPart {
     /// delayed message that carries the parent's heading and speed — the turn the follower's slot
     /// is about to swing through. Not among the default parts: name it in `extended_parts`.
     ParentRate,
+    /// The leader: each of its direct followers' formation errors as that follower's eq. 9
+    /// gives them, `(d − d_desired)/d_desired` and `wrap(λ − λ_desired)`, from the leader's own
+    /// measured pose and the follower's delayed message, followers in index order — what
+    /// `reward.formation_share` pays the leader for. Followers add nothing (so a follower that
+    /// leads others in a deeper tree keeps its role's observation). Not among the default parts:
+    /// name it in `extended_parts`.
+    Followers,
 }
 
 impl ObsPart {
@@ -346,7 +353,7 @@ impl ObsPart {
     ];
 
     /// Every part, in the order the observation holds them.
-    pub const ALL: [ObsPart; 8] = [
+    pub const ALL: [ObsPart; 9] = [
         ObsPart::ObstacleBearings,
         ObsPart::OwnRates,
         ObsPart::HeadingDifference,
@@ -355,6 +362,7 @@ impl ObsPart {
         ObsPart::Neighbours,
         ObsPart::RelayedObstacle,
         ObsPart::ParentRate,
+        ObsPart::Followers,
     ];
 
     /// Its bit in [`Config::obs_parts`] (the WGSL kernel's `params.extended`).
@@ -368,6 +376,7 @@ impl ObsPart {
             ObsPart::Neighbours => 32,
             ObsPart::RelayedObstacle => 64,
             ObsPart::ParentRate => 128,
+            ObsPart::Followers => 256,
         }
     }
 }
@@ -415,7 +424,7 @@ pub struct Config {
     pub observation: ObservationKind,
     /// With `observation = "extended"`: which of its additions it holds, any of
     /// `obstacle_bearings`, `own_rates`, `heading_difference`, `circumcircle`, `geofence`,
-    /// `neighbours`, `relayed_obstacle`, `parent_rate` (default: the first four)
+    /// `neighbours`, `relayed_obstacle`, `parent_rate`, `followers` (default: the first four)
     #[serde(skip_serializing_if = "Option::is_none")]
     pub extended_parts: Option<Vec<ObsPart>>,
     /// Number of formations stepped together (default: 4096)

@@ -399,3 +399,85 @@ fn the_parent_rate_part_reads_the_parents_yaw_rate_from_its_delayed_message() {
         assert_ne!(observation(&cfg, 0).last().unwrap().name, "parent_yaw_rate");
     }
 }
+
+/// The followers part gives the leader each direct follower's eq. 9 errors — the last elements
+/// of the leader's observation, in follower order — computed from the leader's own measured pose
+/// and the follower's delayed message. Without a delay they are the errors the follower itself
+/// reads (the same measured states, the same geometry); with one they lag them at some decisions.
+/// Followers add nothing, and in the five-vehicle tree only the leader's two direct followers
+/// appear.
+#[test]
+fn the_followers_part_gives_the_leader_each_direct_followers_errors_from_its_message() {
+    use shoal::sim::env::obs_dim;
+    for approach in [Approach::AllSense, Approach::LeaderSenses] {
+        for delay in [false, true] {
+            let mut cfg = config(approach, Some(vec![ObsPart::ParentRate, ObsPart::Followers]));
+            cfg.delay.enabled = delay;
+            let without = config(approach, Some(vec![ObsPart::ParentRate]));
+            let n = 8;
+            let mut env = BatchedEnv::new(&cfg, n, 1).unwrap();
+            let nveh = cfg.num_vehicles();
+            let (mut compared, mut differ, mut nonzero) = (0, 0, 0);
+            for k in 1..=40 {
+                let mut actions = vec![0.0; n * nveh * 2];
+                random_actions(7, k, n, nveh, &mut actions);
+                let o = env.step(&actions).clone();
+                let p = env.params();
+                assert_eq!(p.obs_dim[0], obs_dim(&without, 0) + 2 * (nveh - 1));
+                for v in 1..nveh {
+                    assert_eq!(p.obs_dim[v], obs_dim(&without, v));
+                }
+                for i in 0..n {
+                    let lead = o.obs_of(p, i, 0);
+                    let tail = &lead[lead.len() - 2 * (nveh - 1)..];
+                    for u in 1..nveh {
+                        let own = &o.obs_of(p, i, u)[..2];
+                        let seen = &tail[2 * (u - 1)..2 * u];
+                        compared += 1;
+                        nonzero += usize::from(seen[1].abs() > 1e-3);
+                        if delay {
+                            differ += usize::from(seen != own);
+                        } else {
+                            assert!(
+                                (seen[0] - own[0]).abs() < 1e-5 && (seen[1] - own[1]).abs() < 1e-5,
+                                "{approach:?} step {k} row {i} follower {u}: {seen:?} against {own:?}"
+                            );
+                        }
+                    }
+                }
+            }
+            assert!(compared > 0 && nonzero > 0, "{approach:?}: the followers are off their bearings");
+            if delay {
+                assert!(differ > 0, "{approach:?}: the delayed messages lag at some decisions");
+            }
+        }
+        let cfg = config(approach, Some(vec![ObsPart::Followers]));
+        let names: Vec<String> = observation(&cfg, 0).into_iter().map(|e| e.name).collect();
+        assert_eq!(
+            names[names.len() - 4..],
+            [
+                "follower_1_distance_error",
+                "follower_1_angle_error",
+                "follower_2_distance_error",
+                "follower_2_angle_error"
+            ]
+        );
+    }
+    // The five-vehicle tree: F3 and F4 follow F1 and F2; the leader reads only F1 and F2.
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/five_vehicles.toml");
+    let mut five = Config::from_file(std::path::Path::new(path)).unwrap();
+    five.observation = ObservationKind::Extended;
+    five.extended_parts = Some(vec![ObsPart::Followers]);
+    let mut plain = five.clone();
+    plain.extended_parts = Some(vec![]);
+    assert_eq!(
+        shoal::sim::env::obs_dim(&five, 0),
+        shoal::sim::env::obs_dim(&plain, 0) + 4
+    );
+    for v in 1..five.num_vehicles() {
+        assert_eq!(
+            shoal::sim::env::obs_dim(&five, v),
+            shoal::sim::env::obs_dim(&plain, v)
+        );
+    }
+}

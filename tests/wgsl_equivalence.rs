@@ -294,13 +294,14 @@ fn equivalent_with_parts(approach: u8, observation: ObservationKind, parts: Opti
     let p = cpu.params();
     let row = p.obs_row;
     // The leader's last three extended elements in approach 2 (before the geofence's and the
-    // neighbours' three, when it observes them): the circumcircle.
+    // neighbours' three and the followers' two each, when it observes them): the circumcircle.
     let circumcircle = if approach == 2 && cfg.has_part(ObsPart::Circumcircle) {
-        let after = [ObsPart::Geofence, ObsPart::Neighbours]
+        let after = 3 * [ObsPart::Geofence, ObsPart::Neighbours]
             .iter()
             .filter(|q| cfg.has_part(**q))
-            .count();
-        let end = p.obs_offset[0] + p.obs_dim[0] - 3 * after;
+            .count()
+            + if cfg.has_part(ObsPart::Followers) { 2 * (nveh - 1) } else { 0 };
+        let end = p.obs_offset[0] + p.obs_dim[0] - after;
         end - 3..end
     } else {
         0..0
@@ -430,6 +431,23 @@ fn wgsl_equals_cpu_with_the_parent_rate() {
         1,
         ObservationKind::Extended,
         Some(vec![ObsPart::OwnRates, ObsPart::ParentRate]),
+    );
+}
+
+/// The followers part (the leader: each direct follower's eq. 9 errors from its delayed message)
+/// in the kernel as in the reference: approach 1 with it alone and approach 2 beside the
+/// circumcircle and the parent's yaw rate.
+#[test]
+fn wgsl_equals_cpu_with_the_followers_errors() {
+    equivalent_with_parts(1, ObservationKind::Extended, Some(vec![ObsPart::Followers]));
+    equivalent_with_parts(
+        2,
+        ObservationKind::Extended,
+        Some(vec![
+            ObsPart::Circumcircle,
+            ObsPart::ParentRate,
+            ObsPart::Followers,
+        ]),
     );
 }
 

@@ -298,6 +298,7 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
         }
         geofence(cfg, &mut o, own);
         neighbours(cfg, &mut o);
+        followers(cfg, &mut o);
         return o;
     }
     let f = &cfg.formation.followers[v - 1];
@@ -399,6 +400,41 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
         ));
     }
     o
+}
+
+/// The `followers` part's elements, the leader's last: each direct follower, in index order.
+fn followers(cfg: &Config, o: &mut Vec<ObsElement>) {
+    if !cfg.has_part(ObsPart::Followers) {
+        return;
+    }
+    for (i, f) in cfg.formation.followers.iter().enumerate() {
+        if f.leader != 0 {
+            continue;
+        }
+        let u = i + 1;
+        let src = format!(
+            "own navigation solution and follower {u}'s measured position in its delayed message to the leader"
+        );
+        let side = match f.side {
+            Side::Left => "+",
+            Side::Right => "−",
+        };
+        o.push(el(
+            format!("follower_{u}_distance_error"),
+            "1",
+            format!(
+                "(d − d_desired) / d_desired of follower {u}, d_desired = {} m",
+                f.distance
+            ),
+            src.clone(),
+        ));
+        o.push(el(
+            format!("follower_{u}_angle_error"),
+            "rad",
+            format!("follower {u}'s formation angle λ − λ_desired wrapped to [-π, π), λ_desired = {side}{}° (from the leader's heading, positive to port)", f.angle_deg),
+            src,
+        ));
+    }
 }
 
 /// The `neighbours` part's elements, after the geofence's.

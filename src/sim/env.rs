@@ -211,10 +211,21 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
         v > 0 && cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::RelayedObstacle),
     );
     let parent_rate = usize::from(v > 0 && cfg.has_part(ObsPart::ParentRate));
+    let followers = if v == 0 && cfg.has_part(ObsPart::Followers) {
+        2 * cfg
+            .formation
+            .followers
+            .iter()
+            .filter(|f| f.leader == 0)
+            .count()
+    } else {
+        0
+    };
     fence
         + near
         + relayed
         + parent_rate
+        + followers
         + if v == 0 {
             let circle =
                 cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::Circumcircle);
@@ -1179,6 +1190,17 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
         }
         if v > 0 && has(ObsPart::ParentRate) {
             push(parent_r);
+        }
+        if v == 0 && has(ObsPart::Followers) {
+            // Each direct follower's eq. 9 errors, from its delayed message to the leader.
+            for u in 1..nveh {
+                if p.parent[u] == 0 {
+                    let f = ago(u, delay_substeps(p, key, (nveh + u) as u32));
+                    let (d, lam) = formation_geometry(me[0], me[1], me[2], f[0], f[1]);
+                    push((d - p.desired_dist[u]) / p.desired_dist[u]);
+                    push(wrap_pi(lam - p.desired_angle[u]));
+                }
+            }
         }
         debug_assert_eq!(i, p.obs_dim[v]);
     }

@@ -560,7 +560,8 @@ fn observe(key: Key, to_final: bool) {
     let k = params.slots;
     // Bits of the extended observation's parts (ObsPart::bit): 1 obstacle bearings, 2 own rates,
     // 4 heading difference, 8 circumcircle, 16 geofence, 32 neighbours, 64 relayed obstacle (approach
-    // 2's followers), 128 the parent's yaw rate (followers); 0 = the paper observation.
+    // 2's followers), 128 the parent's yaw rate (followers), 256 the direct followers' errors
+    // (the leader); 0 = the paper observation.
     let parts = params.extended;
     let bearings = (parts & 1u) != 0u;
     let vd = params.v_desired;
@@ -644,6 +645,17 @@ fn observe(key: Key, to_final: bool) {
         }
         if (v > 0u && (parts & 128u) != 0u) {
             push(parent_r);
+        }
+        // The leader: each direct follower's eq. 9 errors, from its delayed message to it.
+        if (v == 0u && (parts & 256u) != 0u) {
+            for (var u = 1u; u < nveh; u++) {
+                if (params.parent[u] == 0u) {
+                    let f = ring_ago(u, delay_substeps(key, nveh + u));
+                    let g = formation_geometry(me.s[0], me.s[1], me.s[2], f.s[0], f.s[1]);
+                    push((g.x - params.desired_dist[u]) / params.desired_dist[u]);
+                    push(wrap_pi(g.y - params.desired_angle[u]));
+                }
+            }
         }
     }
 }
