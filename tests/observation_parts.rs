@@ -411,7 +411,10 @@ fn the_followers_part_gives_the_leader_each_direct_followers_errors_from_its_mes
     use shoal::sim::env::obs_dim;
     for approach in [Approach::AllSense, Approach::LeaderSenses] {
         for delay in [false, true] {
-            let mut cfg = config(approach, Some(vec![ObsPart::ParentRate, ObsPart::Followers]));
+            let mut cfg = config(
+                approach,
+                Some(vec![ObsPart::ParentRate, ObsPart::Followers]),
+            );
             cfg.delay.enabled = delay;
             let without = config(approach, Some(vec![ObsPart::ParentRate]));
             let n = 8;
@@ -446,9 +449,15 @@ fn the_followers_part_gives_the_leader_each_direct_followers_errors_from_its_mes
                     }
                 }
             }
-            assert!(compared > 0 && nonzero > 0, "{approach:?}: the followers are off their bearings");
+            assert!(
+                compared > 0 && nonzero > 0,
+                "{approach:?}: the followers are off their bearings"
+            );
             if delay {
-                assert!(differ > 0, "{approach:?}: the delayed messages lag at some decisions");
+                assert!(
+                    differ > 0,
+                    "{approach:?}: the delayed messages lag at some decisions"
+                );
             }
         }
         let cfg = config(approach, Some(vec![ObsPart::Followers]));
@@ -470,14 +479,8 @@ fn the_followers_part_gives_the_leader_each_direct_followers_errors_from_its_mes
     five.extended_parts = Some(vec![ObsPart::Followers]);
     let mut plain = five.clone();
     plain.extended_parts = Some(vec![]);
-    assert_eq!(
-        shoal::sim::env::obs_dim(&five, 0),
-        shoal::sim::env::obs_dim(&plain, 0) + 4
-    );
+    assert_eq!(obs_dim(&five, 0), obs_dim(&plain, 0) + 4);
     for v in 1..five.num_vehicles() {
-        assert_eq!(
-            shoal::sim::env::obs_dim(&five, v),
-            shoal::sim::env::obs_dim(&plain, v)
-        );
+        assert_eq!(obs_dim(&five, v), obs_dim(&plain, v));
     }
 }

@@ -300,7 +300,11 @@ fn equivalent_with_parts(approach: u8, observation: ObservationKind, parts: Opti
             .iter()
             .filter(|q| cfg.has_part(**q))
             .count()
-            + if cfg.has_part(ObsPart::Followers) { 2 * (nveh - 1) } else { 0 };
+            + if cfg.has_part(ObsPart::Followers) {
+                2 * (nveh - 1)
+            } else {
+                0
+            };
         let end = p.obs_offset[0] + p.obs_dim[0] - after;
         end - 3..end
     } else {
