@@ -525,6 +525,12 @@ pub struct TrainConfig {
     pub eval_actor: EvalActor,
     /// Curriculum (paper §5.3): episodes have no obstacles until this batched step (default: 0)
     pub obstacles_from_step: u64,
+    /// A ramp of `reward.formation_share` over batched steps `[from, to]`: 0 before `from`,
+    /// rising linearly (in steps of 1 % of the ramp) to the configured share at `to`, the share
+    /// itself after; `[0, 0]` = the share throughout. Not in the paper: a leader paid for its
+    /// followers' formation from the first step learns its own task late (RESULTS.md, "The
+    /// followers' share, ramped") (default: [0, 0])
+    pub formation_share_ramp: [u64; 2],
     /// Environments (the first ones) driven by the classical baseline instead of the policy, so
     /// the replay holds demonstrations throughout; CPU path only; not in the paper (default: 0)
     pub guide_envs: u32,
@@ -558,6 +564,7 @@ impl Default for TrainConfig {
             validate_success_margin: 0.01,
             eval_actor: EvalActor::Target,
             obstacles_from_step: 0,
+            formation_share_ramp: [0, 0],
             guide_envs: 0,
             flush_subnormals: true,
             td3: Td3Config::default(),
@@ -1278,6 +1285,18 @@ impl Config {
             "train.obstacles_from_step",
             t.obstacles_from_step as f64,
             0.0,
+            1e12,
+        )?;
+        range(
+            "train.formation_share_ramp[0]",
+            t.formation_share_ramp[0] as f64,
+            0.0,
+            1e12,
+        )?;
+        range(
+            "train.formation_share_ramp[1]",
+            t.formation_share_ramp[1] as f64,
+            t.formation_share_ramp[0] as f64,
             1e12,
         )?;
         range(

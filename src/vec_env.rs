@@ -93,6 +93,19 @@ impl VecEnv {
         }
     }
 
+    /// Sets `reward.formation_share` from the next decision on (`train.formation_share_ramp`).
+    pub fn set_formation_share(&mut self, share: f32) {
+        match self {
+            VecEnv::Cpu(e) => e.set_formation_share(share),
+            VecEnv::Wgsl(e, _) => e.set_formation_share(share),
+        }
+    }
+
+    /// The `reward.formation_share` in force.
+    pub fn formation_share(&self) -> f32 {
+        self.params().cfg.reward.formation_share
+    }
+
     /// Starts a new episode in every row.
     pub fn reset_all(&mut self) {
         match self {

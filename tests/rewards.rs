@@ -374,6 +374,49 @@ fn formation_share_gives_a_leader_the_mean_of_its_followers_terms() {
     assert!((env.output().reward[0] - sum).abs() < 1e-5);
 }
 
+/// `train.formation_share_ramp`: the share in force follows the ramp (0 before it, 1 % steps on
+/// it, the configured share after), and an environment whose share is set mid-run pays its leader
+/// what an environment configured with that share pays.
+#[test]
+fn the_formation_share_ramp_sets_the_leaders_share_as_a_configured_share_would() {
+    use shoal::train::ramped_share;
+    assert_eq!(
+        ramped_share(2.0, [0, 0], 0),
+        2.0,
+        "no ramp: the share throughout"
+    );
+    assert_eq!(ramped_share(2.0, [0, 0], 7), 2.0);
+    assert_eq!(ramped_share(2.0, [100, 300], 99), 0.0, "before the ramp");
+    assert_eq!(ramped_share(2.0, [100, 300], 100), 0.0);
+    assert_eq!(ramped_share(2.0, [100, 300], 200), 1.0, "half way");
+    assert_eq!(ramped_share(2.0, [100, 300], 203), 1.02, "1 % steps");
+    assert_eq!(ramped_share(2.0, [100, 300], 299), 1.98);
+    assert_eq!(ramped_share(2.0, [100, 300], 300), 2.0);
+    assert_eq!(ramped_share(2.0, [50, 50], 49), 0.0, "a switch");
+    assert_eq!(ramped_share(2.0, [50, 50], 50), 2.0);
+
+    let mut cfg = Config::default();
+    cfg.reward.formation_share = 0.5;
+    let mut want = posed(&cfg);
+    displace_followers(&mut want);
+    want.step(&cruise(3));
+    cfg.reward.formation_share = 0.0;
+    let mut env = posed(&cfg);
+    displace_followers(&mut env);
+    env.set_formation_share(0.5);
+    env.step(&cruise(3));
+    assert_ne!(
+        formation_of(&env, 0),
+        (0.0, 0.0),
+        "the set share pays the leader"
+    );
+    assert_eq!(formation_of(&env, 0), formation_of(&want, 0));
+    assert_eq!(env.output().reward, want.output().reward);
+    env.set_formation_share(0.0);
+    env.step(&cruise(3));
+    assert_eq!(formation_of(&env, 0), (0.0, 0.0), "and 0 takes it away");
+}
+
 #[test]
 fn clear_water_gain_scales_a_followers_terms_only_with_no_obstacle_in_range() {
     // The followers off their slots (`displace_followers`); the obstacle of `posed` is within

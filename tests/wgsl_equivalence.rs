@@ -313,6 +313,11 @@ fn equivalent_with_parts(approach: u8, observation: ObservationKind, parts: Opti
     let mut actions = vec![0.0; n * nveh * 2];
     let (mut ends, mut terminations) = (0, 0);
     for k in 1..=200u32 {
+        if k == 60 {
+            // The formation share's ramp (`train.formation_share_ramp`): a new share from now on.
+            cpu.set_formation_share(1.5);
+            gpu.set_formation_share(1.5);
+        }
         if k == 120 {
             // Curriculum switch (paper §5.3): episodes starting from now on have no obstacles.
             cpu.set_obstacles_active(false);

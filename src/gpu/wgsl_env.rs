@@ -436,6 +436,16 @@ impl WgslEnv {
     /// Turns obstacles on or off for episodes that start from now on (re-uploads the parameters).
     pub fn set_obstacles_active(&mut self, on: bool) {
         self.params.obstacles_active = on;
+        self.upload_params();
+    }
+
+    /// Sets `reward.formation_share` from the next decision on (re-uploads the parameters).
+    pub fn set_formation_share(&mut self, share: f32) {
+        self.params.cfg.reward.formation_share = share;
+        self.upload_params();
+    }
+
+    fn upload_params(&mut self) {
         let g = GpuParams::new(&self.params, &self.layout);
         self.gpu_params = bytes(&self.state, bytemuck::bytes_of(&g));
     }

@@ -481,6 +481,11 @@ impl BatchedEnv {
         self.params.obstacles_active = on;
     }
 
+    /// Sets `reward.formation_share` from the next decision on (`train.formation_share_ramp`).
+    pub fn set_formation_share(&mut self, share: f32) {
+        self.params.cfg.reward.formation_share = share;
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.rows.len()

@@ -339,11 +339,20 @@ impl<'a> Session<'a> {
         Ok(())
     }
 
-    /// The curriculum of §5.3: obstacles from `train.obstacles_from_step` on.
+    /// The curriculum of §5.3: obstacles from `train.obstacles_from_step` on; and the ramp of
+    /// `reward.formation_share` (`train.formation_share_ramp`).
     fn curriculum(&mut self, step: u64) {
         let from = self.cfg.train.obstacles_from_step;
         if from > 0 && step == from {
             self.env.set_obstacles_active(true);
+        }
+        let share = ramped_share(
+            self.cfg.reward.formation_share,
+            self.cfg.train.formation_share_ramp,
+            step,
+        );
+        if share != self.env.formation_share() {
+            self.env.set_formation_share(share);
         }
     }
 
@@ -557,5 +566,19 @@ impl<'a> Session<'a> {
             eval,
             evaluated_step,
         })
+    }
+}
+
+/// `reward.formation_share` at batched step `step` under `train.formation_share_ramp = [from, to]`:
+/// 0 before `from`, then rising linearly in steps of 1 % of the ramp (so the WGSL environment
+/// re-uploads its parameters at most 100 times), `share` from `to` on; `[0, 0]` = `share` always.
+pub fn ramped_share(share: f32, [from, to]: [u64; 2], step: u64) -> f32 {
+    if step >= to {
+        share
+    } else if step < from {
+        0.0
+    } else {
+        let percent = (100 * (step - from)) / (to - from);
+        share * percent as f32 / 100.0
     }
 }
