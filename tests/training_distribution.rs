@@ -207,6 +207,11 @@ fn bad_variety_learner_and_eval_actor_keys_are_refused_with_their_names() {
             "[env]\ndisplaced_jitter = -1.0\n",
             "env.displaced_jitter",
         ),
+        (
+            "r.toml",
+            "[train]\nformation_share_ramp = [80000, 20000]\n",
+            "train.formation_share_ramp[1]",
+        ),
         ("n.toml", "[train.td3]\nn_step = 0\n", "train.td3.n_step"),
         (
             "l.toml",
