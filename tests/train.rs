@@ -569,6 +569,10 @@ fn several_seeds_are_evaluated_on_the_same_episodes_and_aggregated_by_iqm() {
             assert_eq!(seeds[k][key], alone[key], "seed {k}, {key}");
         }
         assert_eq!(seeds[k]["training_seed"], k as u64);
+        assert_eq!(
+            alone["training_seed"], k as u64,
+            "a single report names its seed too"
+        );
     }
     // Two seeds: the IQM trims nothing, so it is their mean; the interval spans their values.
     let r: Vec<f64> = (0..2)
@@ -588,4 +592,78 @@ fn several_seeds_are_evaluated_on_the_same_episodes_and_aggregated_by_iqm() {
         "{agg}"
     );
     assert_eq!(agg["per_seed"].as_array().unwrap().len(), 2);
+    // Saved single-seed reports of the same episodes merge into the same across-seeds report
+    // (seeds evaluated apart: on other machines, or before their runs were deleted).
+    let saved = |name: &str, policy: &PathBuf, extra: &[&str]| {
+        let mut args = vec!["eval", "--episodes", "24", "--json"];
+        args.extend_from_slice(extra);
+        let p = policy.display().to_string();
+        args.extend_from_slice(&["--policy", &p]);
+        let o = Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let f = root.path().join(name);
+        std::fs::write(&f, &o.stdout).unwrap();
+        f.display().to_string()
+    };
+    let (f0, f1) = (
+        saved("s0.json", &dirs[0], &[]),
+        saved("s1.json", &dirs[1], &[]),
+    );
+    let merge = |files: &[&str], json: bool| {
+        let mut args = vec!["eval"];
+        for f in files {
+            args.extend_from_slice(&["--merge", f]);
+        }
+        if json {
+            args.push("--json");
+        }
+        Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let o = merge(&[&f0, &f1], true);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let merged: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(merged["across_seeds"], both["across_seeds"]);
+    assert_eq!(merged["policies"], both["policies"]);
+    for key in ["approach", "seed", "vehicles", "disturbances", "scenarios"] {
+        assert_eq!(merged[key], both[key], "{key}");
+    }
+    assert_eq!(merged["merged_from"].as_array().unwrap().len(), 2);
+    // An across-seeds report merges too, seed by seed; the table names each seed.
+    let fb = root.path().join("both.json");
+    std::fs::write(&fb, both.to_string()).unwrap();
+    let table = merge(&[fb.to_str().unwrap(), &f0], false);
+    assert_eq!(table.status.code(), Some(2), "training seed 0 twice");
+    assert!(String::from_utf8_lossy(&table.stderr).contains("training_seed"));
+    // Reports of other episodes, a baseline's, or a single seed are one error line, exit code 2.
+    let other = saved("other.json", &dirs[1], &["--seed", "7"]);
+    for (files, must) in [
+        (
+            vec![f0.as_str(), other.as_str()],
+            vec!["other.json", "`seed`", "same episodes"],
+        ),
+        (vec![f0.as_str()], vec!["--merge", "at least two"]),
+    ] {
+        let o = merge(&files, true);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        for m in must {
+            assert!(err.contains(m), "{m} in {err}");
+        }
+    }
+    let base = root.path().join("baseline.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["eval", "--baseline", "--episodes", "4", "--json"])
+        .output()
+        .unwrap();
+    std::fs::write(&base, &o.stdout).unwrap();
+    let o = merge(&[&f0, base.to_str().unwrap()], true);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("`controller`"));
 }

@@ -456,6 +456,58 @@ impl EvalMetrics {
     }
 }
 
+impl EvalMetrics {
+    /// Reads the metrics back from the JSON they serialise to (a `null` — a NaN written out —
+    /// reads as NaN); `Err` names the first key missing or not a number.
+    pub fn from_json(v: &serde_json::Value) -> Result<EvalMetrics, String> {
+        let num = |x: &serde_json::Value| match x {
+            serde_json::Value::Null => Some(f64::NAN),
+            x => x.as_f64(),
+        };
+        let get = |key: &str| v.get(key).and_then(num).ok_or_else(|| key.to_string());
+        let pair = |key: &str| -> Result<[f64; 2], String> {
+            match v.get(key).and_then(|x| x.as_array()) {
+                Some(a) if a.len() == 2 => Ok([num(&a[0]).ok_or(key)?, num(&a[1]).ok_or(key)?]),
+                _ => Err(key.to_string()),
+            }
+        };
+        let est = |k: usize| -> Result<Estimate, String> {
+            let (name, ci) = ESTIMATE_KEYS[k];
+            Ok(Estimate {
+                value: get(name)?,
+                ci95: pair(ci)?,
+            })
+        };
+        let returns = match v.get("mean_return").and_then(|x| x.as_array()) {
+            Some(a) if a.len() == 3 => {
+                let r: Option<Vec<f64>> = a.iter().map(num).collect();
+                let r = r.ok_or("mean_return")?;
+                [r[0], r[1], r[2]]
+            }
+            _ => return Err("mean_return".into()),
+        };
+        Ok(EvalMetrics {
+            episodes: v
+                .get("episodes")
+                .and_then(|x| x.as_u64())
+                .ok_or("episodes")?,
+            success_rate: est(0)?,
+            collision_rate: est(1)?,
+            obstacle_collision_rate: est(2)?,
+            auv_collision_rate: est(3)?,
+            timeout_rate: est(4)?,
+            left_arena_rate: est(5)?,
+            formation_dist_rmse_m: est(6)?,
+            formation_angle_rmse_deg: est(7)?,
+            mean_time_to_target_s: est(8)?,
+            mean_path_length_m: est(9)?,
+            mean_control_effort: est(10)?,
+            mean_rudder_rate_deg_s: est(11)?,
+            mean_return: returns,
+        })
+    }
+}
+
 impl Serialize for EvalMetrics {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;

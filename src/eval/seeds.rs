@@ -4,10 +4,15 @@
 //!
 //! The IQM is `scipy.stats.trim_mean(x, 0.25)`: sort, drop `⌊n/4⌋` values at each end, average
 //! the rest (so with 3 seeds it is their mean, with 4 the mean of the middle two).
+//!
+//! The across-seeds numbers need only each seed's pooled metrics, so seeds evaluated apart on the
+//! same episodes (saved `--json` reports) aggregate exactly as seeds evaluated together:
+//! [`merge_reports`] reads such reports back and checks that their episodes agree.
 
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
+use crate::error::InputError;
 use crate::eval::{ESTIMATE_KEYS, EvalMetrics};
 
 /// Bootstrap replicates of each interval.
@@ -77,6 +82,220 @@ pub fn aggregate(per_seed: &[EvalMetrics]) -> Vec<(String, AcrossSeeds)> {
     out
 }
 
+/// One training seed's metrics read back from a saved `trainer eval --json` report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SavedSeed {
+    /// The policy it was measured on, as the report names it.
+    pub policy: String,
+    /// Its training seed, where the report carries it (reports written before 2026-12-25 do not).
+    pub training_seed: Option<u64>,
+    /// Its pooled metrics.
+    pub metrics: EvalMetrics,
+}
+
+/// What makes two reports measurements of the same episodes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Episodes {
+    /// `approach`.
+    pub approach: u64,
+    /// `seed`: the evaluation episodes' seed.
+    pub seed: u64,
+    /// `vehicles`.
+    pub vehicles: u64,
+    /// `disturbances`, as written.
+    pub disturbances: serde_json::Value,
+    /// `scenarios`: the names, in the first report's order.
+    pub scenarios: Vec<String>,
+    /// `episodes` per seed.
+    pub episodes: u64,
+    /// `device` of each report that named one, deduplicated.
+    pub devices: Vec<String>,
+}
+
+/// Reads saved `trainer eval --json` reports of learned policies — single-policy reports (one
+/// seed each) or across-seeds ones (each of their `policies`) — and checks that all of them
+/// measured the same episodes: the same `approach`, `seed`, `vehicles`, `disturbances`,
+/// scenario names and `episodes`. `reports` pairs each file's name with its text. Any other
+/// report (a baseline's, a different episode set, a missing key, a training seed twice) is one
+/// error line naming the file and the key.
+pub fn merge_reports(
+    reports: &[(String, String)],
+) -> Result<(Episodes, Vec<SavedSeed>), InputError> {
+    use serde_json::Value;
+    let mut seeds: Vec<SavedSeed> = Vec::new();
+    let mut first: Option<(String, Episodes)> = None;
+    for (file, text) in reports {
+        let doc: Value = serde_json::from_str(text).map_err(|e| {
+            InputError::new(format!("{file}: not a `trainer eval --json` report ({e})"))
+        })?;
+        let err = |key: &str, what: &str| InputError::new(format!("{file}: `{key}` {what}"));
+        let num = |key: &str| {
+            doc.get(key)
+                .and_then(Value::as_u64)
+                .ok_or_else(|| err(key, "missing or not a whole number"))
+        };
+        let controller = doc
+            .get("controller")
+            .and_then(Value::as_str)
+            .ok_or_else(|| err("controller", "missing"))?;
+        if !controller.starts_with("learned") {
+            return Err(err(
+                "controller",
+                &format!("is `{controller}`: only learned policies' reports are seeds of a recipe"),
+            ));
+        }
+        let rows: Vec<&Value> = match doc.get("policies") {
+            Some(Value::Array(list)) if !list.is_empty() => list.iter().collect(),
+            Some(_) => return Err(err("policies", "must be a non-empty list")),
+            None => vec![&doc],
+        };
+        let scenarios: Vec<String> = match doc.get("scenarios") {
+            None => Vec::new(),
+            Some(Value::Array(names)) => names
+                .iter()
+                .map(|n| {
+                    n.as_str()
+                        .map(str::to_string)
+                        .ok_or_else(|| err("scenarios", "must list names"))
+                })
+                .collect::<Result<_, _>>()?,
+            Some(Value::Object(per)) => per.keys().cloned().collect(),
+            Some(_) => {
+                return Err(err(
+                    "scenarios",
+                    "must be a list of names or a table per scenario",
+                ));
+            }
+        };
+        let mut row_seeds = Vec::new();
+        for (i, row) in rows.iter().enumerate() {
+            let at = if doc.get("policies").is_some() {
+                format!("policies[{i}].")
+            } else {
+                String::new()
+            };
+            let metrics = EvalMetrics::from_json(row)
+                .map_err(|k| err(&format!("{at}{k}"), "missing or not a number"))?;
+            let policy = match row.get("policy").and_then(Value::as_str) {
+                Some(p) => p.to_string(),
+                None => controller
+                    .strip_prefix("learned (")
+                    .and_then(|c| c.strip_suffix(')'))
+                    .unwrap_or(file)
+                    .to_string(),
+            };
+            let training_seed =
+                match row.get("training_seed") {
+                    None | Some(Value::Null) => None,
+                    Some(v) => Some(v.as_u64().ok_or_else(|| {
+                        err(&format!("{at}training_seed"), "must be a whole number")
+                    })?),
+                };
+            row_seeds.push(SavedSeed {
+                policy,
+                training_seed,
+                metrics,
+            });
+        }
+        let here = Episodes {
+            approach: num("approach")?,
+            seed: num("seed")?,
+            vehicles: num("vehicles")?,
+            disturbances: doc
+                .get("disturbances")
+                .cloned()
+                .ok_or_else(|| err("disturbances", "missing"))?,
+            scenarios,
+            episodes: row_seeds[0].metrics.episodes,
+            devices: doc
+                .get("device")
+                .and_then(Value::as_str)
+                .map(str::to_string)
+                .into_iter()
+                .collect(),
+        };
+        match &mut first {
+            None => first = Some((file.clone(), here)),
+            Some((f0, e0)) => {
+                let differs = |key: &str, a: String, b: String| {
+                    InputError::new(format!(
+                        "{file}: `{key}` is {b}, {f0} has {a}: the reports did not measure the same episodes"
+                    ))
+                };
+                if here.approach != e0.approach {
+                    return Err(differs(
+                        "approach",
+                        e0.approach.to_string(),
+                        here.approach.to_string(),
+                    ));
+                }
+                if here.seed != e0.seed {
+                    return Err(differs("seed", e0.seed.to_string(), here.seed.to_string()));
+                }
+                if here.vehicles != e0.vehicles {
+                    return Err(differs(
+                        "vehicles",
+                        e0.vehicles.to_string(),
+                        here.vehicles.to_string(),
+                    ));
+                }
+                if here.disturbances != e0.disturbances {
+                    return Err(differs(
+                        "disturbances",
+                        e0.disturbances.to_string(),
+                        here.disturbances.to_string(),
+                    ));
+                }
+                let sorted = |v: &[String]| {
+                    let mut v = v.to_vec();
+                    v.sort();
+                    v
+                };
+                if sorted(&here.scenarios) != sorted(&e0.scenarios) {
+                    return Err(differs(
+                        "scenarios",
+                        format!("{:?}", e0.scenarios),
+                        format!("{:?}", here.scenarios),
+                    ));
+                }
+                for d in here.devices {
+                    if !e0.devices.contains(&d) {
+                        e0.devices.push(d);
+                    }
+                }
+            }
+        }
+        let episodes = first.as_ref().map(|(_, e)| e.episodes).unwrap_or_default();
+        for s in row_seeds {
+            if s.metrics.episodes != episodes {
+                return Err(InputError::new(format!(
+                    "{file}: `episodes` is {}, the first report has {episodes}: the reports did not measure the same episodes",
+                    s.metrics.episodes
+                )));
+            }
+            if let Some(t) = s.training_seed {
+                if seeds.iter().any(|o| o.training_seed == Some(t)) {
+                    return Err(err(
+                        "training_seed",
+                        &format!("{t} appears twice among the reports: each seed once"),
+                    ));
+                }
+            }
+            seeds.push(s);
+        }
+    }
+    let Some((_, episodes)) = first else {
+        return Err(InputError::new("--merge: give at least two reports"));
+    };
+    if seeds.len() < 2 {
+        return Err(InputError::new(format!(
+            "--merge: the reports hold {} seed; across seeds needs at least two",
+            seeds.len()
+        )));
+    }
+    Ok((episodes, seeds))
+}
+
 #[cfg(test)]
 mod tests {
     //! The IQM must trim as scipy does, and the interval must hold the seeds' spread.
@@ -102,6 +321,62 @@ mod tests {
             across(&[0.9, 0.94, 0.97]),
             across(&[0.9, 0.94, 0.97]),
             "reproducible"
+        );
+    }
+
+    #[test]
+    fn saved_reports_read_back_their_metrics_and_refuse_other_episodes_by_key() {
+        use crate::eval::Estimate;
+        let mut m = EvalMetrics {
+            episodes: 10,
+            ..Default::default()
+        };
+        m.success_rate = Estimate {
+            value: 0.9,
+            ci95: [0.6, 0.98],
+        };
+        m.mean_return = [-1.0, -2.0, -3.0];
+        m.formation_angle_rmse_deg.ci95 = [f64::NAN; 2];
+        let report = |seed: u64, training_seed: u64| {
+            let mut v = serde_json::to_value(&m).unwrap();
+            v["controller"] = "learned (runs/a)".into();
+            v["approach"] = 1.into();
+            v["seed"] = seed.into();
+            v["vehicles"] = 3.into();
+            v["disturbances"] = serde_json::json!({"current": false});
+            v["training_seed"] = training_seed.into();
+            v.to_string()
+        };
+        let (ep, seeds) =
+            merge_reports(&[("a".into(), report(5, 1)), ("b".into(), report(5, 2))]).unwrap();
+        assert_eq!(seeds.len(), 2);
+        assert_eq!(seeds[0].metrics.success_rate, m.success_rate);
+        assert_eq!(seeds[0].metrics.mean_return, m.mean_return);
+        assert!(
+            seeds[0].metrics.formation_angle_rmse_deg.ci95[0].is_nan(),
+            "null reads as NaN"
+        );
+        assert_eq!(seeds[1].training_seed, Some(2));
+        assert_eq!(
+            seeds[0].policy, "runs/a",
+            "the policy from the controller's name"
+        );
+        assert_eq!((ep.seed, ep.episodes, ep.vehicles), (5, 10, 3));
+        let err = |reports: &[(String, String)]| merge_reports(reports).unwrap_err().to_string();
+        let e = err(&[("a".into(), report(5, 1)), ("b".into(), report(6, 2))]);
+        assert!(e.contains("b: `seed` is 6, a has 5"), "{e}");
+        let e = err(&[("a".into(), report(5, 1)), ("b".into(), report(5, 1))]);
+        assert!(e.contains("b: `training_seed` 1 appears twice"), "{e}");
+        let mut v: serde_json::Value = serde_json::from_str(&report(5, 2)).unwrap();
+        v.as_object_mut().unwrap().remove("timeout_rate_ci95");
+        let e = err(&[("a".into(), report(5, 1)), ("b".into(), v.to_string())]);
+        assert!(e.contains("b: `timeout_rate_ci95`"), "{e}");
+        let e = err(&[("a".into(), report(5, 1))]);
+        assert!(e.contains("at least two"), "{e}");
+        let e = err(&[("a".into(), "{".into()), ("b".into(), report(5, 1))]);
+        assert!(
+            e.starts_with("a: not a `trainer eval --json` report"),
+            "{e}"
         );
     }
 }

@@ -73,10 +73,17 @@ pub struct EvalOptions {
     /// observation depends on must match its training).
     #[arg(long)]
     pub set: Vec<String>,
+    /// A saved `--json` report of learned policies on the same episodes (repeatable, at least two
+    /// seeds in all): aggregate them across the seeds as if evaluated together; runs no episodes.
+    #[arg(long)]
+    pub merge: Vec<PathBuf>,
 }
 
 /// Runs `trainer eval`; returns what goes to stdout.
 pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
+    if !o.merge.is_empty() {
+        return merge_command(o);
+    }
     let opened = open(o.device)?;
     let (device, wgsl) = match &opened {
         Opened::Wgpu(d) => (d.device.clone(), Some((&d.device, d.max_binding))),
@@ -317,6 +324,10 @@ pub fn eval_command(o: &EvalOptions) -> Result<String, InputError> {
         let mut obj = serde_json::to_value(&total).expect("metrics serialise");
         let m = obj.as_object_mut().expect("object");
         m.insert("controller".into(), controller.into());
+        if let Some(p) = policy {
+            m.insert("policy".into(), p.dir.display().to_string().into());
+            m.insert("training_seed".into(), p.meta.seed.into());
+        }
         m.insert("approach".into(), cfg.approach.number().into());
         m.insert("seed".into(), o.seed.into());
         m.insert("vehicles".into(), cfg.num_vehicles().into());
@@ -390,13 +401,12 @@ fn across_seeds(
     wgsl: Option<(&Device, u64)>,
     opened: &Opened,
 ) -> Result<String, InputError> {
-    use shoal::eval::seeds::aggregate;
     if o.plots.is_some() || o.animate.is_some() {
         return Err(InputError::new(
             "--plots, --animate: draw one policy's episodes; give a single --policy",
         ));
     }
-    let mut per_seed: Vec<EvalMetrics> = Vec::new();
+    let mut rows = Vec::new();
     for p in policies {
         let mut ctl = Controller::Policy(p, device.clone());
         let mut all = Vec::new();
@@ -422,18 +432,60 @@ fn across_seeds(
             };
             all.extend(run(&req, &mut ctl)?.0);
         }
-        per_seed.push(metrics(&all, cfg.env.decision_interval));
+        rows.push(SeedRow {
+            policy: p.dir.display().to_string(),
+            training_seed: Some(p.meta.seed),
+            metrics: metrics(&all, cfg.env.decision_interval),
+        });
     }
+    let header = Header {
+        approach: cfg.approach.number() as u64,
+        seed: o.seed,
+        vehicles: cfg.num_vehicles() as u64,
+        device: opened.describe(),
+        disturbances: serde_json::json!({
+            "current": cfg.current.enabled,
+            "delay": cfg.delay.enabled,
+            "nav_error": cfg.nav_error.enabled,
+        }),
+        scenarios: scenarios.iter().map(|s| s.name.clone()).collect(),
+        merged_from: None,
+    };
+    Ok(across_report(&header, &rows, o.json))
+}
+
+/// One seed's row of an across-seeds report.
+struct SeedRow {
+    policy: String,
+    training_seed: Option<u64>,
+    metrics: EvalMetrics,
+}
+
+/// What an across-seeds report says about the episodes, beside the seeds.
+struct Header {
+    approach: u64,
+    seed: u64,
+    vehicles: u64,
+    device: String,
+    disturbances: serde_json::Value,
+    scenarios: Vec<String>,
+    merged_from: Option<Vec<String>>,
+}
+
+/// The across-seeds report — each seed's pooled metrics, then each metric's IQM across the seeds
+/// with its bootstrap interval (`shoal::eval::seeds`) — as a table or one JSON object.
+fn across_report(h: &Header, rows: &[SeedRow], json: bool) -> String {
+    use shoal::eval::seeds::aggregate;
+    let per_seed: Vec<EvalMetrics> = rows.iter().map(|r| r.metrics.clone()).collect();
     let across = aggregate(&per_seed);
-    if o.json {
-        let seeds: Vec<serde_json::Value> = policies
+    if json {
+        let seeds: Vec<serde_json::Value> = rows
             .iter()
-            .zip(&per_seed)
-            .map(|(p, m)| {
-                let mut v = serde_json::to_value(m).expect("metrics serialise");
+            .map(|r| {
+                let mut v = serde_json::to_value(&r.metrics).expect("metrics serialise");
                 let obj = v.as_object_mut().expect("object");
-                obj.insert("policy".into(), p.dir.display().to_string().into());
-                obj.insert("training_seed".into(), p.meta.seed.into());
+                obj.insert("policy".into(), r.policy.clone().into());
+                obj.insert("training_seed".into(), r.training_seed.into());
                 v
             })
             .collect();
@@ -441,48 +493,57 @@ fn across_seeds(
         for (name, a) in &across {
             agg.insert(name.clone(), serde_json::to_value(a).expect("serialise"));
         }
-        let obj = serde_json::json!({
+        let mut obj = serde_json::json!({
             "controller": "learned",
-            "approach": cfg.approach.number(),
-            "seed": o.seed,
-            "vehicles": cfg.num_vehicles(),
-            "device": opened.describe(),
-            "disturbances": {
-                "current": cfg.current.enabled,
-                "delay": cfg.delay.enabled,
-                "nav_error": cfg.nav_error.enabled,
-            },
-            "scenarios": scenarios.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
+            "approach": h.approach,
+            "seed": h.seed,
+            "vehicles": h.vehicles,
+            "device": h.device,
+            "disturbances": h.disturbances,
+            "scenarios": h.scenarios,
             "policies": seeds,
             "across_seeds": agg,
         });
-        return Ok(format!("{obj}\n"));
+        if let Some(files) = &h.merged_from {
+            obj["merged_from"] = files.clone().into();
+        }
+        return format!("{obj}\n");
     }
+    let flag = |k: &str| {
+        h.disturbances
+            .get(k)
+            .and_then(|v| v.as_bool())
+            .unwrap_or(false)
+    };
     let mut out = format!(
         "eval: {} policies (training seeds) on the same {} episodes each | {} | approach {} | current {} | delay {} | nav error {}\n",
-        policies.len(),
+        rows.len(),
         per_seed[0].episodes,
-        opened.describe(),
-        cfg.approach,
-        cfg.current.enabled,
-        cfg.delay.enabled,
-        cfg.nav_error.enabled
+        h.device,
+        h.approach,
+        flag("current"),
+        flag("delay"),
+        flag("nav_error")
     );
-    for (p, m) in policies.iter().zip(&per_seed) {
+    if let Some(files) = &h.merged_from {
+        out.push_str(&format!("merged from {}\n", files.join(", ")));
+    }
+    for r in rows {
+        let m = &r.metrics;
+        let seed = r.training_seed.map_or("?".to_string(), |s| s.to_string());
         out.push_str(&format!(
-            "  seed {:<6} success {:5.1}% | collision {:5.1}% | formation RMS {:.2} m, {:.1} deg | rudder {:.1} deg/s | {}\n",
-            p.meta.seed,
+            "  seed {seed:<6} success {:5.1}% | collision {:5.1}% | formation RMS {:.2} m, {:.1} deg | rudder {:.1} deg/s | {}\n",
             100.0 * m.success_rate.value,
             100.0 * m.collision_rate.value,
             m.formation_dist_rmse_m.value,
             m.formation_angle_rmse_deg.value,
             m.mean_rudder_rate_deg_s.value,
-            p.dir.display()
+            r.policy
         ));
     }
     out.push_str(&format!(
         "across the {} seeds: interquartile mean [95 % bootstrap interval over the seeds]\n",
-        policies.len()
+        rows.len()
     ));
     for (name, a) in &across {
         out.push_str(&format!(
@@ -490,5 +551,54 @@ fn across_seeds(
             a.iqm, a.ci95[0], a.ci95[1]
         ));
     }
-    Ok(out)
+    out
+}
+
+/// `trainer eval --merge FILE …`: saved reports of seeds evaluated apart on the same episodes,
+/// aggregated across the seeds as if they had been evaluated together.
+fn merge_command(o: &EvalOptions) -> Result<String, InputError> {
+    let others = [
+        (!o.policy.is_empty(), "--policy"),
+        (o.baseline, "--baseline"),
+        (o.scenario.is_some(), "--scenario"),
+        (o.scenarios.is_some(), "--scenarios"),
+        (o.current, "--current"),
+        (o.delay, "--delay"),
+        (o.nav_error, "--nav-error"),
+        (o.plots.is_some(), "--plots"),
+        (o.animate.is_some(), "--animate"),
+        (o.config.is_some(), "--config"),
+        (o.five_vehicles, "--five-vehicles"),
+        (!o.set.is_empty(), "--set"),
+    ];
+    if let Some((_, flag)) = others.iter().find(|(given, _)| *given) {
+        return Err(InputError::new(format!(
+            "--merge and {flag}: --merge reads saved reports, it runs no episodes (only --json goes with it)"
+        )));
+    }
+    let mut reports = Vec::new();
+    for f in &o.merge {
+        let text = std::fs::read_to_string(f)
+            .map_err(|e| InputError::new(format!("{}: cannot read: {e}", f.display())))?;
+        reports.push((f.display().to_string(), text));
+    }
+    let (ep, seeds) = shoal::eval::seeds::merge_reports(&reports)?;
+    let header = Header {
+        approach: ep.approach,
+        seed: ep.seed,
+        vehicles: ep.vehicles,
+        device: ep.devices.join(" + "),
+        disturbances: ep.disturbances,
+        scenarios: ep.scenarios,
+        merged_from: Some(reports.into_iter().map(|(f, _)| f).collect()),
+    };
+    let rows: Vec<SeedRow> = seeds
+        .into_iter()
+        .map(|s| SeedRow {
+            policy: s.policy,
+            training_seed: s.training_seed,
+            metrics: s.metrics,
+        })
+        .collect();
+    Ok(across_report(&header, &rows, o.json))
 }
