@@ -222,29 +222,26 @@ pub fn merge_reports(
                         "{file}: `{key}` is {b}, {f0} has {a}: the reports did not measure the same episodes"
                     ))
                 };
-                if here.approach != e0.approach {
-                    return Err(differs(
+                let pairs = [
+                    (
                         "approach",
                         e0.approach.to_string(),
                         here.approach.to_string(),
-                    ));
-                }
-                if here.seed != e0.seed {
-                    return Err(differs("seed", e0.seed.to_string(), here.seed.to_string()));
-                }
-                if here.vehicles != e0.vehicles {
-                    return Err(differs(
+                    ),
+                    ("seed", e0.seed.to_string(), here.seed.to_string()),
+                    (
                         "vehicles",
                         e0.vehicles.to_string(),
                         here.vehicles.to_string(),
-                    ));
-                }
-                if here.disturbances != e0.disturbances {
-                    return Err(differs(
+                    ),
+                    (
                         "disturbances",
                         e0.disturbances.to_string(),
                         here.disturbances.to_string(),
-                    ));
+                    ),
+                ];
+                if let Some((key, a, b)) = pairs.into_iter().find(|(_, a, b)| a != b) {
+                    return Err(differs(key, a, b));
                 }
                 let sorted = |v: &[String]| {
                     let mut v = v.to_vec();
