@@ -278,6 +278,15 @@ pub fn merge_reports(
                     ));
                 }
             }
+            if seeds.iter().any(|o| o.policy == s.policy) {
+                return Err(err(
+                    "policy",
+                    &format!(
+                        "{} appears twice among the reports: each seed once",
+                        s.policy
+                    ),
+                ));
+            }
             seeds.push(s);
         }
     }
@@ -336,7 +345,7 @@ mod tests {
         m.formation_angle_rmse_deg.ci95 = [f64::NAN; 2];
         let report = |seed: u64, training_seed: u64| {
             let mut v = serde_json::to_value(&m).unwrap();
-            v["controller"] = "learned (runs/a)".into();
+            v["controller"] = format!("learned (runs/s{training_seed})").into();
             v["approach"] = 1.into();
             v["seed"] = seed.into();
             v["vehicles"] = 3.into();
@@ -355,7 +364,7 @@ mod tests {
         );
         assert_eq!(seeds[1].training_seed, Some(2));
         assert_eq!(
-            seeds[0].policy, "runs/a",
+            seeds[0].policy, "runs/s1",
             "the policy from the controller's name"
         );
         assert_eq!((ep.seed, ep.episodes, ep.vehicles), (5, 10, 3));
@@ -364,6 +373,17 @@ mod tests {
         assert!(e.contains("b: `seed` is 6, a has 5"), "{e}");
         let e = err(&[("a".into(), report(5, 1)), ("b".into(), report(5, 1))]);
         assert!(e.contains("b: `training_seed` 1 appears twice"), "{e}");
+        let unnamed = |policy: &str| {
+            let mut v: serde_json::Value = serde_json::from_str(&report(5, 1)).unwrap();
+            v.as_object_mut().unwrap().remove("training_seed");
+            v["controller"] = format!("learned ({policy})").into();
+            v.to_string()
+        };
+        let (_, two) = merge_reports(&[("a".into(), unnamed("r1")), ("b".into(), unnamed("r2"))])
+            .expect("reports without training seeds, of two policies");
+        assert_eq!(two[1].training_seed, None);
+        let e = err(&[("a".into(), unnamed("r1")), ("b".into(), unnamed("r1"))]);
+        assert!(e.contains("b: `policy` r1 appears twice"), "{e}");
         let mut v: serde_json::Value = serde_json::from_str(&report(5, 2)).unwrap();
         v.as_object_mut().unwrap().remove("timeout_rate_ci95");
         let e = err(&[("a".into(), report(5, 1)), ("b".into(), v.to_string())]);
