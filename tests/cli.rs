@@ -938,9 +938,10 @@ fn near_best_spread(args: &[&str], trainer: &std::path::Path) -> Option<std::pro
     output_unless_missing(cmd, script)
 }
 
-/// A run directory with `rows` of (step, success) in `validation.csv` and a checkpoint folder
-/// for each, and a stand-in trainer whose `eval --json` reports the checkpoint's step / 1000 as
-/// its angle and step / 100 000 as its distance.
+/// A run directory with `rows` of (step, success) in `validation.csv` (validation angle 20 −
+/// step / 1000) and a checkpoint folder for each, and a stand-in trainer whose `eval --json`
+/// reports the checkpoint's step / 1000 as its angle and step / 100 000 as its distance, and
+/// appends its arguments to `calls.log` beside it.
 #[cfg(unix)]
 fn near_best_fixture(
     d: &std::path::Path,
@@ -954,7 +955,8 @@ fn near_best_fixture(
     for (step, success) in rows {
         // A distance RMS over 3 m disqualifies (the step 12 500 row of the first test).
         let dist = if *step == 12500 { 4.0 } else { 1.0 };
-        text += &format!("{step},1.0,32,{success},0.01,{dist},10.0,0\n");
+        let angle = 20.0 - *step as f64 / 1000.0;
+        text += &format!("{step},1.0,32,{success},0.01,{dist},{angle},0\n");
         std::fs::create_dir_all(run.join(format!("checkpoints/step_{step}"))).unwrap();
     }
     std::fs::write(run.join("validation.csv"), text).unwrap();
@@ -962,7 +964,8 @@ fn near_best_fixture(
     let trainer = d.join("trainer");
     std::fs::write(
         &trainer,
-        "#!/bin/sh\nwhile [ \"$1\" != --policy ]; do shift; done\ns=${2##*step_}\n\
+        "#!/bin/sh\necho \"$*\" >> \"$(dirname \"$0\")/calls.log\"\n\
+         while [ \"$1\" != --policy ]; do shift; done\ns=${2##*step_}\n\
          echo \"{\\\"formation_angle_rmse_deg\\\": $(( s / 1000 )), \\\"formation_dist_rmse_m\\\": $(( s / 100000 ))}\"\n",
     )
     .unwrap();
@@ -1009,6 +1012,49 @@ fn near_best_spread_evaluates_only_the_checkpoints_within_the_margin_of_the_best
         !out.contains("step 5000") && !out.contains("step 10000"),
         "{out}"
     );
+}
+
+#[cfg(unix)]
+#[test]
+fn near_best_spread_flies_random_episodes_and_names_the_lowest_validation_angle() {
+    let d = common::TempDir::new("nbspread-random");
+    let (run, trainer) = near_best_fixture(
+        &d,
+        &[(5000, 0.97), (7500, 0.985), (10000, 0.99), (12500, 1.0)],
+    );
+    let Some(o) = near_best_spread(&["--random", "200", run.to_str().unwrap()], &trainer) else {
+        return;
+    };
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    let calls = std::fs::read_to_string(d.join("calls.log")).unwrap();
+    assert!(
+        calls.contains("--episodes 200") && !calls.contains("--scenario"),
+        "{calls}"
+    );
+    assert!(
+        out.contains("random (200 episodes) angle median 8.50 deg [7.00, 10.00]"),
+        "{out}"
+    );
+    // Validation angles 12.5 (step 7 500) and 10.0 (step 10 000): the rule picks 10 000.
+    assert!(
+        out.contains("seed 7: lowest validation angle 10.00 deg at step 10000: random (200 episodes) angle 10.00 deg"),
+        "{out}"
+    );
+    let o = near_best_spread(
+        &[
+            "--random",
+            "200",
+            "--scenario",
+            "fig10",
+            run.to_str().unwrap(),
+        ],
+        &trainer,
+    )
+    .unwrap();
+    assert_input_error(&o, &["--random and --scenario"]);
+    let o = near_best_spread(&["--random", "0", run.to_str().unwrap()], &trainer).unwrap();
+    assert_input_error(&o, &["--random", "above 0"]);
 }
 
 #[cfg(unix)]
