@@ -381,6 +381,19 @@ impl ObsPart {
     }
 }
 
+/// What breaks the ties of validation success among the qualified checkpoints within
+/// `train.validate_success_margin` of the best (`train::validate`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TieBreak {
+    /// The formation angle RMS of `train.validate_clear_episodes` clear-water episodes (no ties
+    /// broken while that is 0).
+    #[default]
+    ClearAngle,
+    /// The formation angle RMS of the validation episodes themselves (no extra episodes).
+    Angle,
+}
+
 /// Which of a learner's actors acts when the policy is evaluated, validated and exported.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -516,9 +529,13 @@ pub struct TrainConfig {
     /// success, the lowest clear-water angle is best (`train::validate`, MODEL.md); 0 = the rule
     /// on success alone (default: 0)
     pub validate_clear_episodes: u32,
-    /// With `validate_clear_episodes > 0`: how far below the best validation success (a rate,
-    /// 0.01 = one point) a checkpoint still counts as tied (default: 0.01)
+    /// How far below the best validation success (a rate, 0.01 = one point) a checkpoint still
+    /// counts as tied, where `validate_tie_break` breaks ties (default: 0.01)
     pub validate_success_margin: f32,
+    /// What breaks the ties within `validate_success_margin`: "clear_angle" (the clear-water
+    /// episodes' angle; only with `validate_clear_episodes > 0`) or "angle" (the validation
+    /// episodes' own formation angle RMS; not in the paper, MODEL.md) (default: "clear_angle")
+    pub validate_tie_break: TieBreak,
     /// Which actor the validation, the final evaluation, `trainer eval`/`export` of the run and
     /// `Policy.load` use: "target" (the Polyak-averaged one; steadier, RESULTS) or "online"
     /// (default: "target")
@@ -562,6 +579,7 @@ impl Default for TrainConfig {
             validate_max_dist_rmse: 3.0,
             validate_clear_episodes: 0,
             validate_success_margin: 0.01,
+            validate_tie_break: TieBreak::ClearAngle,
             eval_actor: EvalActor::Target,
             obstacles_from_step: 0,
             formation_share_ramp: [0, 0],

@@ -105,6 +105,41 @@ fn every_checkpoint_is_validated_and_the_best_is_evaluated_and_loaded() {
 }
 
 #[test]
+fn the_validation_angle_breaks_the_ties_when_asked_with_no_clear_water_episodes() {
+    let dir = TempDir::new("val-angle");
+    // A margin of 1: every qualified checkpoint ties, so the lowest validation angle is best.
+    let cfg = TINY.replace("max_steps = 40", "max_steps = 200").replace(
+        "validate_episodes = 6\n",
+        "validate_episodes = 6\nvalidate_tie_break = \"angle\"\nvalidate_success_margin = 1.0\n",
+    );
+    let (run, _) = train(&dir, &cfg, &["--seed", "11"]);
+    let rows = validate::read(&run.join("validation.csv")).unwrap();
+    assert_eq!(rows.len(), 4);
+    assert!(
+        rows.iter().all(|r| r.clear_angle.is_nan()),
+        "no clear-water episodes: {rows:?}"
+    );
+    // TINY's distance line is 1 000 m: every row qualifies.
+    let lowest = rows
+        .iter()
+        .filter(|r| r.dist_rmse <= 1000.0 && r.angle.is_finite())
+        .min_by(|a, b| a.angle.total_cmp(&b.angle))
+        .expect("episodes long enough to form up");
+    assert_eq!(best_step(&run), lowest.step, "{rows:?}");
+    let top = rows
+        .iter()
+        .max_by(|a, b| a.success.total_cmp(&b.success))
+        .unwrap();
+    assert!(lowest.angle <= top.angle, "{rows:?}");
+    let bad = TINY.replace(
+        "validate_episodes = 6\n",
+        "validate_episodes = 6\nvalidate_tie_break = \"steepest\"\n",
+    );
+    let (_, o) = train_output(&dir, &bad, &[]);
+    common::assert_input_error(&o, &["validate_tie_break"]);
+}
+
+#[test]
 fn clear_water_validation_logs_the_angle_trainer_eval_measures_and_breaks_the_ties_by_it() {
     let dir = TempDir::new("val-clear");
     // A margin of 1: every qualified checkpoint ties, so the lowest clear-water angle is best.
@@ -125,7 +160,8 @@ fn clear_water_validation_logs_the_angle_trainer_eval_measures_and_breaks_the_ti
     assert_eq!(best_step(&run), lowest.step);
     let rule = validate::Rule {
         max_dist_rmse: 1000.0,
-        clear_margin: Some(1.0),
+        margin: Some(1.0),
+        by: shoal::config::TieBreak::ClearAngle,
     };
     assert_eq!(validate::best_by(&rows, &rule).unwrap().step, lowest.step);
     // The same five episodes as `trainer eval` of the checkpoint on the validation seed with no
@@ -202,6 +238,7 @@ fn the_best_needs_the_followers_in_formation() {
         wall_s: 1.0,
         success: 0.9,
         dist_rmse: 150.0,
+        angle: f64::NAN,
         clear_angle: f64::NAN,
     };
     let near = Row {
@@ -209,6 +246,7 @@ fn the_best_needs_the_followers_in_formation() {
         wall_s: 2.0,
         success: 0.4,
         dist_rmse: 2.0,
+        angle: f64::NAN,
         clear_angle: f64::NAN,
     };
     assert!(near.beats(&far, 3.0) && !far.beats(&near, 3.0));

@@ -12,7 +12,9 @@
 //! many clear-water episodes (no obstacles, current, delay or navigation error) on the same seed,
 //! and the ties of success are broken by their formation angle RMS: among the qualified
 //! checkpoints within `train.validate_success_margin` of the best success, the lowest clear-water
-//! angle wins (the earliest of equals). 256 validation episodes tell success apart by about one
+//! angle wins (the earliest of equals); with `train.validate_tie_break = "angle"` the validation
+//! episodes' own formation angle RMS breaks the same ties, with no extra episodes. 256
+//! validation episodes tell success apart by about one
 //! point, so without this the pick among near-equal checkpoints is a draw, and their followers'
 //! steady bearing offsets differ by several degrees (RESULTS.md, "The checkpoint lottery"). The
 //! pointer may then return to an earlier checkpoint, so every checkpoint is kept.
@@ -26,7 +28,7 @@ use std::path::{Path, PathBuf};
 
 use burn::tensor::Device;
 
-use crate::config::Config;
+use crate::config::{Config, TieBreak};
 use crate::error::InputError;
 use crate::eval::evaluate;
 use crate::learn::td3::Td3;
@@ -54,6 +56,8 @@ pub struct Row {
     pub success: f64,
     /// Formation distance RMS after form-up on them, m (NaN when no episode lasted that long).
     pub dist_rmse: f64,
+    /// Formation angle RMS after form-up on them, degrees (NaN likewise).
+    pub angle: f64,
     /// Formation angle RMS on the clear-water episodes, degrees (NaN without them).
     pub clear_angle: f64,
 }
@@ -63,8 +67,11 @@ pub struct Row {
 pub struct Rule {
     /// `train.validate_max_dist_rmse`.
     pub max_dist_rmse: f64,
-    /// `train.validate_success_margin` when clear-water episodes break the ties, else `None`.
-    pub clear_margin: Option<f64>,
+    /// `train.validate_success_margin` where ties are broken (`train.validate_tie_break`; the
+    /// clear-water angle needs clear-water episodes), else `None`.
+    pub margin: Option<f64>,
+    /// `train.validate_tie_break`.
+    pub by: TieBreak,
 }
 
 impl Rule {
@@ -72,8 +79,10 @@ impl Rule {
     pub fn of(cfg: &Config) -> Rule {
         Rule {
             max_dist_rmse: cfg.train.validate_max_dist_rmse as f64,
-            clear_margin: (cfg.train.validate_clear_episodes > 0)
+            margin: (cfg.train.validate_tie_break == TieBreak::Angle
+                || cfg.train.validate_clear_episodes > 0)
                 .then_some(cfg.train.validate_success_margin as f64),
+            by: cfg.train.validate_tie_break,
         }
     }
 }
@@ -179,6 +188,7 @@ impl Validator {
             wall_s: self.earlier_wall_s + wall_s,
             success: m.success_rate.value,
             dist_rmse: m.formation_dist_rmse_m.value,
+            angle: m.formation_angle_rmse_deg.value,
             clear_angle,
         };
         self.rows.push(row.clone());
@@ -233,6 +243,7 @@ pub fn read(csv: &Path) -> Result<Vec<Row>, InputError> {
                 wall_s: f.get(1)?.parse().ok()?,
                 success: f.get(3)?.parse().ok()?,
                 dist_rmse: f.get(5)?.parse().ok()?,
+                angle: f.get(6)?.parse().ok()?,
                 // Logs written before the column have eight.
                 clear_angle: match f.get(8) {
                     None | Some(&"") => f64::NAN,
@@ -265,12 +276,12 @@ pub fn best_of(rows: &[Row], max_dist_rmse: f64) -> Option<Row> {
     best.cloned()
 }
 
-/// The best row under `rule`: [`best_of`], then, with clear-water episodes and a qualified best,
-/// the lowest clear-water angle among the qualified rows within the margin of its success (a
-/// row without one ranks last; the earliest of equals).
+/// The best row under `rule`: [`best_of`], then, where ties are broken and the best qualifies,
+/// the lowest angle of `rule.by` (clear-water or validation) among the qualified rows within the
+/// margin of its success (a row without one ranks last; the earliest of equals).
 pub fn best_by(rows: &[Row], rule: &Rule) -> Option<Row> {
     let top = best_of(rows, rule.max_dist_rmse)?;
-    let Some(margin) = rule.clear_margin else {
+    let Some(margin) = rule.margin else {
         return Some(top);
     };
     if !(top.dist_rmse <= rule.max_dist_rmse) {
@@ -278,11 +289,11 @@ pub fn best_by(rows: &[Row], rule: &Rule) -> Option<Row> {
     }
     let floor = top.success - margin - 1e-12;
     let key = |r: &Row| {
-        if r.clear_angle.is_nan() {
-            f64::INFINITY
-        } else {
-            r.clear_angle
-        }
+        let a = match rule.by {
+            TieBreak::ClearAngle => r.clear_angle,
+            TieBreak::Angle => r.angle,
+        };
+        if a.is_nan() { f64::INFINITY } else { a }
     };
     let mut pick: Option<&Row> = None;
     for r in rows {
@@ -306,6 +317,7 @@ mod tests {
             wall_s: step as f64,
             success,
             dist_rmse,
+            angle: f64::NAN,
             clear_angle: f64::NAN,
         }
     }
@@ -327,7 +339,8 @@ mod tests {
         ];
         let rule = |m: Option<f64>| Rule {
             max_dist_rmse: 3.0,
-            clear_margin: m,
+            margin: m,
+            by: TieBreak::ClearAngle,
         };
         assert_eq!(best_by(&rows, &rule(None)).unwrap().step, 2);
         assert_eq!(best_by(&rows, &rule(Some(0.01))).unwrap().step, 3);
@@ -337,6 +350,40 @@ mod tests {
         let far = [clear(row(1, 0.9, 9.0), 1.0), clear(row(2, 0.5, 4.0), 3.0)];
         assert_eq!(best_by(&far, &rule(Some(0.5))).unwrap().step, 2);
         assert_eq!(best_by(&[], &rule(Some(0.01))), None);
+    }
+
+    #[test]
+    fn the_validation_angle_breaks_the_ties_without_clear_water_episodes() {
+        let angle = |mut r: Row, a: f64| {
+            r.angle = a;
+            r.clear_angle = 10.0 - a; // the clear-water angle would pick the other way
+            r
+        };
+        let rows = [
+            angle(row(1, 0.99, 1.0), 8.0),  // the best success
+            angle(row(2, 0.975, 1.0), 5.5), // within two points, the lowest angle
+            angle(row(3, 0.96, 1.0), 4.0),  // 3 points below: out of the margin
+            angle(row(4, 1.0, 4.0), 1.0),   // out of formation: never best
+        ];
+        let mut cfg = Config::default();
+        cfg.train.validate_success_margin = 0.02;
+        cfg.train.validate_tie_break = TieBreak::Angle;
+        let rule = Rule::of(&cfg);
+        assert_eq!(
+            (rule.margin, rule.by),
+            (Some(0.02f32 as f64), TieBreak::Angle)
+        );
+        assert_eq!(best_by(&rows, &rule).unwrap().step, 2);
+        // The default breaks ties only with clear-water episodes, and then by their angle.
+        cfg.train.validate_tie_break = TieBreak::ClearAngle;
+        assert_eq!(Rule::of(&cfg).margin, None);
+        assert_eq!(best_by(&rows, &Rule::of(&cfg)).unwrap().step, 1);
+        cfg.train.validate_clear_episodes = 8;
+        assert_eq!(
+            best_by(&rows, &Rule::of(&cfg)).unwrap().step,
+            1,
+            "10 - 8 = 2 < 4.5"
+        );
     }
 
     #[test]
