@@ -24,7 +24,7 @@ only the validations up to that step (a budget matched to another run). The trai
 (`seed step success angle distance`) and one summary line per run; bad input is one error line
 naming the file or argument, exit code 2, before any output.
 """
-import csv, json, os, statistics, subprocess, sys
+import csv, json, math, os, statistics, subprocess, sys
 from pathlib import Path
 
 
@@ -182,7 +182,7 @@ def main():
             ca, st, a, d = min(clear)
             print(f"seed {seed}: lowest clear-water angle {ca:.2f} deg at step {st}: "
                   f"{label} angle {a:.2f} deg, distance {d:.2f} m")
-        named = [f for f in flown if f[0] == f[0]]   # NaN: no validation angle
+        named = [f for f in flown if not math.isnan(f[0])]   # NaN: no validation angle
         if named:
             va, st, a, d, es = min(named)
             tail = "" if es is None else f", success {100 * es:.1f} %"

@@ -10,6 +10,7 @@ use burn::tensor::Device;
 use shoal::config::{Approach, Config};
 use shoal::error::InputError;
 use shoal::eval::scenario::{self, Scenario};
+use shoal::eval::seeds::SavedSeed;
 use shoal::eval::{Controller, EvalMetrics, Request, Trace, metrics, run};
 use shoal::gpu::device::{DeviceChoice, Opened, open};
 use shoal::learn::policy::{Policy, load, read_meta, shipped_dir};
@@ -432,7 +433,7 @@ fn across_seeds(
             };
             all.extend(run(&req, &mut ctl)?.0);
         }
-        rows.push(SeedRow {
+        rows.push(SavedSeed {
             policy: p.dir.display().to_string(),
             training_seed: Some(p.meta.seed),
             metrics: metrics(&all, cfg.env.decision_interval),
@@ -454,13 +455,6 @@ fn across_seeds(
     Ok(across_report(&header, &rows, o.json))
 }
 
-/// One seed's row of an across-seeds report.
-struct SeedRow {
-    policy: String,
-    training_seed: Option<u64>,
-    metrics: EvalMetrics,
-}
-
 /// What an across-seeds report says about the episodes, beside the seeds.
 struct Header {
     approach: u64,
@@ -474,7 +468,7 @@ struct Header {
 
 /// The across-seeds report — each seed's pooled metrics, then each metric's IQM across the seeds
 /// with its bootstrap interval (`shoal::eval::seeds`) — as a table or one JSON object.
-fn across_report(h: &Header, rows: &[SeedRow], json: bool) -> String {
+fn across_report(h: &Header, rows: &[SavedSeed], json: bool) -> String {
     use shoal::eval::seeds::aggregate;
     let per_seed: Vec<EvalMetrics> = rows.iter().map(|r| r.metrics.clone()).collect();
     let across = aggregate(&per_seed);
@@ -592,13 +586,5 @@ fn merge_command(o: &EvalOptions) -> Result<String, InputError> {
         scenarios: ep.scenarios,
         merged_from: Some(reports.into_iter().map(|(f, _)| f).collect()),
     };
-    let rows: Vec<SeedRow> = seeds
-        .into_iter()
-        .map(|s| SeedRow {
-            policy: s.policy,
-            training_seed: s.training_seed,
-            metrics: s.metrics,
-        })
-        .collect();
-    Ok(across_report(&header, &rows, o.json))
+    Ok(across_report(&header, &seeds, o.json))
 }
