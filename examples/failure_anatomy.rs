@@ -8,7 +8,8 @@
 //! is wide?), and in approach 2 the circumcircle's radius (`circle_r_m`, eq. 13); `-` elsewhere.
 //! Last, two `##` lines say where the pooled formation errors sit (see `concentration`): over the
 //! successful episodes only, and without the 5 % of episodes worst by each error; a third splits
-//! the angle error by whether the leader held its heading (see `by_leader_turn`).
+//! the angle error by whether the leader held its heading (see `by_leader_turn`), and a fourth by
+//! whether the follower's slot moved at a speed the follower can fly (see `by_slot_speed`).
 //!
 //! `cargo run --release --example failure_anatomy -- POLICY [EPISODES] [SEED] [current] [--baseline]`
 //! (`--baseline`: the classical controller flies the same episodes, POLICY's config, instead)
@@ -168,6 +169,76 @@ fn main() {
     }
     concentration(&recs);
     by_leader_turn(&traces);
+    by_slot_speed(&traces, &cfg);
+}
+
+/// Splits each follower's bearing errors (after form-up) by what its slot asked of it: the slot
+/// (`d_desired` at `λ_desired` from the parent's heading) moves with the parent's velocity plus
+/// its yaw rate times the slot's offset, and a follower holding it exactly must fly that speed
+/// through the water (no current). `beyond` where the slot's speed left the follower's steady
+/// speed range (`vehicle::steady_speeds`, as `reward.slot_speed` reads it) at this sample or within the last `RECENT_S`, `reachable`
+/// elsewhere. `## angle_by_slot_speed v_range=LO..HI beyond_share=… reachable_rms_deg=…
+/// beyond_rms_deg=… slot_speed_p95=…` (the 95th percentile of the slot's speed, m/s).
+fn by_slot_speed(traces: &[shoal::eval::Trace], cfg: &shoal::config::Config) {
+    const RECENT_S: f32 = 10.0;
+    let [lo, hi] = shoal::sim::env::EnvParams::new(cfg)
+        .expect("the policy's config was validated")
+        .slot_speeds;
+    let slots: Vec<(usize, f32, f32)> = cfg
+        .formation
+        .followers
+        .iter()
+        .map(|f| (f.leader as usize, f.distance, f.desired_angle()))
+        .collect();
+    let (mut reach, mut beyond) = ((0.0f64, 0u64), (0.0f64, 0u64));
+    let mut speeds: Vec<f32> = Vec::new();
+    for tr in traces {
+        let mut last_beyond = vec![f32::NEG_INFINITY; slots.len()];
+        for (i, &t) in tr.t.iter().enumerate() {
+            for (k, &(parent, d, lam)) in slots.iter().enumerate() {
+                let p = tr.veh[i][parent];
+                let (sp, cp) = p[2].sin_cos();
+                let (sa, ca) = (p[2] + lam).sin_cos();
+                let vx = p[3] * cp - p[4] * sp - p[5] * d * sa;
+                let vy = p[3] * sp + p[4] * cp + p[5] * d * ca;
+                let speed = vx.hypot(vy);
+                if shoal::sim::reward::slot_speed_excess(&p, d, lam, 0.0, 0.0, lo, hi) > 0.0 {
+                    last_beyond[k] = t;
+                }
+                if t < shoal::eval::FORM_UP_S || i >= tr.formation_error.len() {
+                    continue;
+                }
+                speeds.push(speed);
+                let e = tr.formation_error[i][k][1] as f64;
+                let bin = if t - last_beyond[k] <= RECENT_S {
+                    &mut beyond
+                } else {
+                    &mut reach
+                };
+                bin.0 += e * e;
+                bin.1 += 1;
+            }
+        }
+    }
+    let rms = |(s, n): (f64, u64)| {
+        if n > 0 {
+            (s / n as f64).sqrt()
+        } else {
+            f64::NAN
+        }
+    };
+    speeds.sort_by(f32::total_cmp);
+    let p95 = speeds
+        .get((speeds.len() as f64 * 0.95) as usize)
+        .or(speeds.last())
+        .copied()
+        .unwrap_or(f32::NAN);
+    let share = beyond.1 as f64 / (reach.1 + beyond.1).max(1) as f64;
+    println!(
+        "## angle_by_slot_speed v_range={lo:.2}..{hi:.2} beyond_share={share:.3} reachable_rms_deg={:.3} beyond_rms_deg={:.3} slot_speed_p95={p95:.2}",
+        rms(reach),
+        rms(beyond)
+    );
 }
 
 /// Where the pooled formation error sits: for distance and angle, `## METRIC pooled=… (trainer

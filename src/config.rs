@@ -127,6 +127,16 @@ pub struct RewardConfig {
     /// eq. 16 leaves approach 2's leader — the only vehicle that senses the obstacles — free of
     /// its blind followers' collisions (MODEL.md) (default: 0.0)
     pub failure_share: f32,
+    /// Gain of the slot-speed excess in the speed term of a vehicle with followers: each direct
+    /// follower's slot (`d_desired` at `λ_desired` from the vehicle's heading) moves with the
+    /// vehicle's velocity plus its yaw rate times the slot's offset, and a follower that holds it
+    /// must fly that velocity less the current through the water; where that speed leaves the
+    /// follower's steady speed range (the straight-line speeds at the ends of the thrust range,
+    /// 1.36–2.83 m/s for the paper's REMUS), the vehicle's `speed` term gains `−slot_speed ×`
+    /// the mean excess over its direct followers `/ V_d`. Not in the paper: a turn tighter or
+    /// faster than the formation can follow costs the vehicle that makes it, not only its
+    /// followers (MODEL.md) (default: 0.0)
+    pub slot_speed: f32,
     /// The safety margin of the AUV–AUV term alone (eq. 14), m: its radius becomes
     /// `2 (r_A + d_safe_auv)`, the obstacles' terms keep `d_safe`. Not in the paper, which has one
     /// `d_safe` for both: a shorter AUV–AUV radius with a heavier `w_collision_avoid` pushes apart
@@ -163,6 +173,7 @@ impl Default for RewardConfig {
             angle_bonus: 0.0,
             angle_bonus_width_deg: 5.0,
             failure_share: 0.0,
+            slot_speed: 0.0,
             d_safe_auv: None,
             d_safe_leader: None,
         }
@@ -1180,6 +1191,7 @@ impl Config {
             0.0,
             10.0,
         )?;
+        range("reward.slot_speed", r.slot_speed as f64, 0.0, 100.0)?;
         range(
             "reward.clear_water_gain",
             r.clear_water_gain as f64,

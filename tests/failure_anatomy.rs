@@ -146,6 +146,22 @@ fn the_error_concentration_pools_as_trainer_eval_and_trims_below_it() {
         (pooled - want).abs() < 0.05,
         "{pooled} against {want}: {out}"
     );
+    // So does the split by what the slots asked of the followers' speed, over the plant's
+    // steady speed range; the shipped policy's leader turns harder than some slot can follow.
+    let share = field("angle_by_slot_speed", "beyond_share");
+    assert!(share > 0.0 && share < 1.0, "{out}");
+    let reach = field("angle_by_slot_speed", "reachable_rms_deg");
+    let beyond = field("angle_by_slot_speed", "beyond_rms_deg");
+    let pooled = ((1.0 - share) * reach * reach + share * beyond * beyond).sqrt();
+    assert!(
+        (pooled - want).abs() < 0.05,
+        "{pooled} against {want}: {out}"
+    );
+    assert!(
+        field("angle_by_slot_speed", "slot_speed_p95") > 1.36,
+        "{out}"
+    );
+    assert!(out.contains("v_range=1.36..2.83"), "{out}");
 }
 
 #[test]

@@ -651,3 +651,61 @@ fn failure_share_charges_a_vehicle_with_followers_a_share_of_another_vehicles_co
     env.step(&cruise(3));
     assert_eq!((0..3).map(|v| failure(&env, v)).sum::<f32>(), 0.0);
 }
+
+#[test]
+fn slot_speed_charges_the_leader_for_a_turn_its_followers_cannot_fly() {
+    // `posed`'s leader cruises straight at 1.5 m/s: its slots move at its own speed, inside the
+    // followers' 1.36–2.83 m/s, so the key changes nothing.
+    let base = Config::default();
+    assert_eq!(base.reward.slot_speed, 0.0, "off by default");
+    let mut cfg = Config::default();
+    cfg.reward.slot_speed = 3.0;
+    let straight = |cfg: &Config| {
+        let mut env = posed(cfg);
+        env.step(&cruise(3));
+        terms_of(&env, 0)
+    };
+    assert_eq!(straight(&base), straight(&cfg));
+
+    // A hard right turn at 2.5 m/s (full rudder): the left slot swings outward faster than any
+    // follower flies. The leader's speed term pays the mean excess of its two slots over V_d;
+    // the slot velocities by hand from the leader's state after the step.
+    let turn = |cfg: &Config| {
+        let mut env = posed(cfg);
+        env.rows_mut()[0].veh[0][3] = 2.5;
+        env.rows_mut()[0].veh[0][5] = -0.25;
+        env.refresh_obs();
+        let mut act = cruise(3);
+        act[0] = 1.0;
+        act[1] = -1.0;
+        env.step(&act);
+        (
+            terms_of(&env, 0),
+            env.rows()[0].veh[0],
+            env.output().reward[0],
+        )
+    };
+    let (plain, _, _) = turn(&base);
+    let (charged, s, reward) = turn(&cfg);
+    let mut excess = 0.0;
+    for lam in [150f32.to_radians(), -150f32.to_radians()] {
+        let (a, p) = (s[2] + lam, s[2]);
+        let vx = s[3] * p.cos() - s[4] * p.sin() - s[5] * 25.0 * a.sin();
+        let vy = s[3] * p.sin() + s[4] * p.cos() + s[5] * 25.0 * a.cos();
+        let w = vx.hypot(vy);
+        excess += (w - 2.83).max(1.36 - w).max(0.0) / 2.0;
+    }
+    assert!(excess > 0.2, "the turn asks too much: {excess}");
+    let want = plain[term::SPEED] - 3.0 * excess / cfg.env.desired_speed;
+    assert!(
+        (charged[term::SPEED] - want).abs() < 0.01,
+        "{} against {want}",
+        charged[term::SPEED]
+    );
+    for k in (0..NUM_TERMS).filter(|&k| k != term::SPEED) {
+        assert_eq!(charged[k], plain[k], "term {k}");
+    }
+    let w = cfg.reward.weights();
+    let sum: f32 = (0..NUM_TERMS).map(|k| w[k] * charged[k]).sum();
+    assert!((reward - sum).abs() < 1e-4);
+}

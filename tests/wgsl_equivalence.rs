@@ -232,7 +232,7 @@ fn config(approach: u8, observation: ObservationKind) -> Config {
     cfg.delay.enabled = true;
     cfg.nav_error.enabled = true;
     // Every reward term weighs in, the rudder-change term, the formation share, the clear-water
-    // gain and bearing bonus and the failure share (default 0) included; the AUV–AUV term has its own margin (3 m
+    // gain and bearing bonus, the failure share and the slot-speed excess (default 0) included; the AUV–AUV term has its own margin (3 m
     // against the obstacles' 5) and so has the leader's obstacle term (9 m).
     cfg.reward.w_rudder_change = 0.1;
     cfg.reward.formation_share = 0.5;
@@ -240,6 +240,7 @@ fn config(approach: u8, observation: ObservationKind) -> Config {
     cfg.reward.angle_bonus = 0.3;
     cfg.reward.angle_bonus_width_deg = 20.0;
     cfg.reward.failure_share = 0.4;
+    cfg.reward.slot_speed = 0.8;
     cfg.reward.d_safe_auv = Some(3.0);
     cfg.reward.d_safe_leader = Some(9.0);
     // Short episodes, so the 200 decisions cross many resets.

@@ -206,12 +206,15 @@ pub struct GpuParams {
     pub angle_bonus: f32,
     /// Radians.
     pub angle_bonus_width: f32,
+    pub slot_speed: f32,
+    pub slot_v_lo: f32,
+    pub slot_v_hi: f32,
 }
 
 /// Size of `GpuParams` in bytes (also the WGSL struct's size, checked by the naga test).
 pub const GPU_PARAMS_BYTES: usize = std::mem::size_of::<GpuParams>();
 const _: () =
-    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 17));
+    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 20));
 
 impl GpuParams {
     /// Packs the parameters; derived values (radians, φ = exp(−Δt/T), the delay law's mass) are
@@ -265,6 +268,8 @@ impl GpuParams {
         g.d_safe_leader = cfg.reward.leader_margin();
         g.angle_bonus = cfg.reward.angle_bonus;
         g.angle_bonus_width = cfg.reward.angle_bonus_width_deg.to_radians();
+        g.slot_speed = cfg.reward.slot_speed;
+        [g.slot_v_lo, g.slot_v_hi] = p.slot_speeds;
         g.w[..NUM_TERMS].copy_from_slice(&cfg.reward.weights());
         let c = &cfg.current;
         g.cur_speed_min = c.speed_range[0];

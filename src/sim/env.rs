@@ -22,10 +22,10 @@ use crate::sim::geometry::{
     MAX_SLOTS, SonarSlot, circumcircle, formation_geometry, relative_bearing, sense, wrap_pi,
 };
 use crate::sim::reward::{
-    NUM_TERMS, avoid_penalty, formation_terms, rudder_change, term, total_reward,
+    NUM_TERMS, avoid_penalty, formation_terms, rudder_change, slot_speed_excess, term, total_reward,
 };
 use crate::sim::rng::{Key, Stream, normal, uniform_range, uniform01};
-use crate::sim::vehicle::{ActuatorLimits, Plant, VehicleState, rk4_step};
+use crate::sim::vehicle::{ActuatorLimits, Plant, VehicleState, rk4_step, steady_speeds};
 
 /// Bits of `StepOutput::events`: what happened to a row during the step.
 pub mod event {
@@ -103,6 +103,8 @@ pub struct EnvParams {
     /// Whether new episodes get obstacles (false during the first phase of a curriculum, paper
     /// §5.3: formation keeping first, obstacles later). Set with `set_obstacles_active`.
     pub obstacles_active: bool,
+    /// A follower's steady speed range, m/s (`vehicle::steady_speeds`; `reward.slot_speed`).
+    pub slot_speeds: [f32; 2],
 }
 
 impl EnvParams {
@@ -157,6 +159,7 @@ impl EnvParams {
                 1.0 - (-(max * max) / (2.0 * sigma * sigma)).exp()
             },
             obstacles_active: true,
+            slot_speeds: steady_speeds(&plant, &ActuatorLimits::default(), cfg.vehicle.dt),
         })
     }
 
@@ -981,6 +984,29 @@ fn reward_terms(
         if n > 0 {
             terms[term::DISTANCE] += share * (sd / n as f32);
             terms[term::ANGLE] += share * (sa / n as f32);
+        }
+    }
+    // What this vehicle's motion asks of its direct followers' speed (`reward.slot_speed`).
+    let slot_gain = cfg.reward.slot_speed;
+    if slot_gain > 0.0 {
+        let (mut ex, mut n) = (0.0f32, 0u32);
+        for w in 1..p.nveh {
+            if p.parent[w] == v {
+                let [lo, hi] = p.slot_speeds;
+                ex += slot_speed_excess(
+                    s,
+                    p.desired_dist[w],
+                    p.desired_angle[w],
+                    row.current[0],
+                    row.current[1],
+                    lo,
+                    hi,
+                );
+                n += 1;
+            }
+        }
+        if n > 0 {
+            terms[term::SPEED] -= slot_gain * ex / (n as f32 * e.desired_speed);
         }
     }
     // Obstacles in this vehicle's sonar range (eq. 12), or around the circumcircle (eq. 13).

@@ -124,6 +124,19 @@ impl ActuatorLimits {
     }
 }
 
+/// The steady straight-line speeds at the ends of the thrust range, m/s: the plant integrated
+/// from rest with the rudder centred and no current for 600 s in steps of `dt` (1.36 and 2.83 m/s
+/// for the paper's REMUS at 3 and 13 N). A follower can hold any speed between them.
+pub fn steady_speeds(plant: &Plant, limits: &ActuatorLimits, dt: f32) -> [f32; 2] {
+    limits.thrust.map(|x_prop| {
+        let mut s = [0.0f32; 6];
+        for _ in 0..(600.0 / dt).ceil() as usize {
+            s = rk4_step(plant, &s, x_prop, 0.0, 0.0, 0.0, dt);
+        }
+        (s[3] * s[3] + s[4] * s[4]).sqrt()
+    })
+}
+
 /// The plant as the integrator needs it: coefficients plus the inverse of the 3×3 mass matrix of
 /// eq. (1), computed once (row-major).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -261,6 +274,24 @@ mod tests {
     //! The mass-matrix inverse must be exact to f32 precision; physics behaviour is tested in
     //! `tests/physics.rs`.
     use super::*;
+
+    #[test]
+    fn the_steady_speeds_are_the_documented_ends_of_the_thrust_range() {
+        // MODEL.md: 3 N holds 1.36 m/s, 13 N 2.83 m/s (the paper preset, rudder centred).
+        let plant = Plant::new(Preset::Paper.coefficients(0.0, 0.0));
+        let [lo, hi] = steady_speeds(&plant, &ActuatorLimits::default(), 0.1);
+        assert!(
+            (lo - 1.36).abs() < 0.01 && (hi - 2.83).abs() < 0.01,
+            "{lo} {hi}"
+        );
+        // A stronger propeller range flies faster at both ends.
+        let strong = ActuatorLimits {
+            thrust: [6.0, 20.0],
+            ..ActuatorLimits::default()
+        };
+        let [lo2, hi2] = steady_speeds(&plant, &strong, 0.1);
+        assert!(lo2 > lo + 0.3 && hi2 > hi + 0.3, "{lo2} {hi2}");
+    }
 
     #[test]
     fn mass_matrix_inverse_times_matrix_is_identity_with_offset_cg() {

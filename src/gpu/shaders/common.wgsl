@@ -159,6 +159,17 @@ fn formation_terms(lx: f32, ly: f32, lpsi: f32, fx: f32, fy: f32, d_des: f32, a_
     return vec2<f32>(-abs((g.x - d_des) / d_des), -abs(wrap_pi(g.y - a_des)));
 }
 
+fn slot_speed_excess(s0: f32, s1: f32, s2: f32, s3: f32, s4: f32, s5: f32, d_des: f32, a_des: f32, vc: f32, bc: f32, lo: f32, hi: f32) -> f32 {
+    let sp = sin(s2);
+    let cp = cos(s2);
+    let sa = sin(s2 + a_des);
+    let ca = cos(s2 + a_des);
+    let wx = cp * s3 - sp * s4 - s5 * d_des * sa - vc * cos(bc);
+    let wy = sp * s3 + cp * s4 + s5 * d_des * ca - vc * sin(bc);
+    let w = sqrt(wx * wx + wy * wy);
+    return max(max(w - hi, lo - w), 0.0);
+}
+
 fn avoid_penalty(d: f32, d_avoid: f32) -> f32 {
     if (d > d_avoid) {
         return 0.0;

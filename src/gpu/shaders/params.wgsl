@@ -91,4 +91,7 @@ struct Params {
     angle_bonus: f32,
     // Radians.
     angle_bonus_width: f32,
+    slot_speed: f32,
+    slot_v_lo: f32,
+    slot_v_hi: f32,
 }
