@@ -559,6 +559,11 @@ pub struct TrainConfig {
     /// followers' formation from the first step learns its own task late (RESULTS.md, "The
     /// followers' share, ramped") (default: [0, 0])
     pub formation_share_ramp: [u64; 2],
+    /// A ramp of `reward.slot_speed` over batched steps `[from, to]`, as `formation_share_ramp`
+    /// ramps the share; `[0, 0]` = the gain throughout. Not in the paper: charged from the first
+    /// step, while exploration noise turns the leader at random, the leader learns to fly at its
+    /// slowest (RESULTS.md, "The slot's speed") (default: [0, 0])
+    pub slot_speed_ramp: [u64; 2],
     /// Environments (the first ones) driven by the classical baseline instead of the policy, so
     /// the replay holds demonstrations throughout; CPU path only; not in the paper (default: 0)
     pub guide_envs: u32,
@@ -594,6 +599,7 @@ impl Default for TrainConfig {
             eval_actor: EvalActor::Target,
             obstacles_from_step: 0,
             formation_share_ramp: [0, 0],
+            slot_speed_ramp: [0, 0],
             guide_envs: 0,
             flush_subnormals: true,
             td3: Td3Config::default(),
@@ -1327,6 +1333,18 @@ impl Config {
             "train.formation_share_ramp[1]",
             t.formation_share_ramp[1] as f64,
             t.formation_share_ramp[0] as f64,
+            1e12,
+        )?;
+        range(
+            "train.slot_speed_ramp[0]",
+            t.slot_speed_ramp[0] as f64,
+            0.0,
+            1e12,
+        )?;
+        range(
+            "train.slot_speed_ramp[1]",
+            t.slot_speed_ramp[1] as f64,
+            t.slot_speed_ramp[0] as f64,
             1e12,
         )?;
         range(

@@ -106,6 +106,19 @@ impl VecEnv {
         self.params().cfg.reward.formation_share
     }
 
+    /// Sets `reward.slot_speed` from the next decision on (`train.slot_speed_ramp`).
+    pub fn set_slot_speed(&mut self, gain: f32) {
+        match self {
+            VecEnv::Cpu(e) => e.set_slot_speed(gain),
+            VecEnv::Wgsl(e, _) => e.set_slot_speed(gain),
+        }
+    }
+
+    /// The `reward.slot_speed` in force.
+    pub fn slot_speed(&self) -> f32 {
+        self.params().cfg.reward.slot_speed
+    }
+
     /// Starts a new episode in every row.
     pub fn reset_all(&mut self) {
         match self {

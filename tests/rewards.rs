@@ -709,3 +709,31 @@ fn slot_speed_charges_the_leader_for_a_turn_its_followers_cannot_fly() {
     let sum: f32 = (0..NUM_TERMS).map(|k| w[k] * charged[k]).sum();
     assert!((reward - sum).abs() < 1e-4);
 }
+
+/// `train.slot_speed_ramp`: an environment whose slot-speed gain is set mid-run (the ramp's
+/// setter) charges its leader what an environment configured with that gain charges.
+#[test]
+fn a_slot_speed_set_mid_run_charges_as_a_configured_one_would() {
+    let hard_right = |env: &mut BatchedEnv| {
+        env.rows_mut()[0].veh[0][3] = 2.5;
+        env.rows_mut()[0].veh[0][5] = -0.25;
+        env.refresh_obs();
+        let mut act = cruise(3);
+        act[0] = 1.0;
+        act[1] = -1.0;
+        env.step(&act);
+    };
+    let mut cfg = Config::default();
+    cfg.reward.slot_speed = 1.5;
+    let mut want = posed(&cfg);
+    hard_right(&mut want);
+    cfg.reward.slot_speed = 0.0;
+    let mut plain = posed(&cfg);
+    hard_right(&mut plain);
+    let mut env = posed(&cfg);
+    env.set_slot_speed(1.5);
+    hard_right(&mut env);
+    assert!(terms_of(&env, 0)[term::SPEED] < terms_of(&plain, 0)[term::SPEED] - 0.1);
+    assert_eq!(terms_of(&env, 0), terms_of(&want, 0));
+    assert_eq!(env.output().reward, want.output().reward);
+}

@@ -212,6 +212,16 @@ fn bad_variety_learner_and_eval_actor_keys_are_refused_with_their_names() {
             "[train]\nformation_share_ramp = [80000, 20000]\n",
             "train.formation_share_ramp[1]",
         ),
+        (
+            "s.toml",
+            "[train]\nslot_speed_ramp = [80000, 20000]\n",
+            "train.slot_speed_ramp[1]",
+        ),
+        (
+            "g.toml",
+            "[reward]\nslot_speed = -0.5\n",
+            "reward.slot_speed",
+        ),
         ("n.toml", "[train.td3]\nn_step = 0\n", "train.td3.n_step"),
         (
             "l.toml",

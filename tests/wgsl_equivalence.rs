@@ -318,6 +318,9 @@ fn equivalent_with_parts(approach: u8, observation: ObservationKind, parts: Opti
             // The formation share's ramp (`train.formation_share_ramp`): a new share from now on.
             cpu.set_formation_share(1.5);
             gpu.set_formation_share(1.5);
+            // So does the slot speed's (`train.slot_speed_ramp`).
+            cpu.set_slot_speed(2.5);
+            gpu.set_slot_speed(2.5);
         }
         if k == 120 {
             // Curriculum switch (paper §5.3): episodes starting from now on have no obstacles.

@@ -450,6 +450,12 @@ impl WgslEnv {
         self.upload_params();
     }
 
+    /// Sets `reward.slot_speed` from the next decision on (re-uploads the parameters).
+    pub fn set_slot_speed(&mut self, gain: f32) {
+        self.params.cfg.reward.slot_speed = gain;
+        self.upload_params();
+    }
+
     fn upload_params(&mut self) {
         let g = GpuParams::new(&self.params, &self.layout);
         self.gpu_params = bytes(&self.state, bytemuck::bytes_of(&g));

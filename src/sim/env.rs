@@ -489,6 +489,11 @@ impl BatchedEnv {
         self.params.cfg.reward.formation_share = share;
     }
 
+    /// Sets `reward.slot_speed` from the next decision on (`train.slot_speed_ramp`).
+    pub fn set_slot_speed(&mut self, gain: f32) {
+        self.params.cfg.reward.slot_speed = gain;
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.rows.len()

@@ -339,8 +339,9 @@ impl<'a> Session<'a> {
         Ok(())
     }
 
-    /// The curriculum of §5.3: obstacles from `train.obstacles_from_step` on; and the ramp of
-    /// `reward.formation_share` (`train.formation_share_ramp`).
+    /// The curriculum of §5.3: obstacles from `train.obstacles_from_step` on; and the ramps of
+    /// `reward.formation_share` (`train.formation_share_ramp`) and `reward.slot_speed`
+    /// (`train.slot_speed_ramp`).
     fn curriculum(&mut self, step: u64) {
         let from = self.cfg.train.obstacles_from_step;
         if from > 0 && step == from {
@@ -353,6 +354,14 @@ impl<'a> Session<'a> {
         );
         if share != self.env.formation_share() {
             self.env.set_formation_share(share);
+        }
+        let gain = ramped_share(
+            self.cfg.reward.slot_speed,
+            self.cfg.train.slot_speed_ramp,
+            step,
+        );
+        if gain != self.env.slot_speed() {
+            self.env.set_slot_speed(gain);
         }
     }
 
@@ -569,7 +578,8 @@ impl<'a> Session<'a> {
     }
 }
 
-/// `reward.formation_share` at batched step `step` under `train.formation_share_ramp = [from, to]`:
+/// `reward.formation_share` at batched step `step` under `train.formation_share_ramp = [from, to]`
+/// (and likewise `reward.slot_speed` under `train.slot_speed_ramp`):
 /// 0 before `from`, then rising linearly in steps of 1 % of the ramp (so the WGSL environment
 /// re-uploads its parameters at most 100 times), `share` from `to` on; `[0, 0]` = `share` always.
 pub fn ramped_share(share: f32, [from, to]: [u64; 2], step: u64) -> f32 {
