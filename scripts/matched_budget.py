@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Compares runs at a matched step budget (issue 13, screens): for each run, the best checkpoint
-up to STEP by its own validation.csv under the training's rule (highest success among
-checkpoints with formation distance RMS <= 3 m, else the lowest RMS), then `trainer eval` of those
+up to STEP by its own validation.csv under the rule it trained with (validation_stats.rule_of:
+the highest success among checkpoints with formation distance RMS within the line, else the
+lowest RMS, and the run's tie-break), then `trainer eval` of those
 checkpoints across seeds on the same 1 000 evaluation episodes, with and without current, and the
 mean validation success over the checkpoints in the second half of the budget.
 
@@ -10,12 +11,12 @@ mean validation success over the checkpoints in the second half of the budget.
 import argparse, csv, json, os, subprocess
 from pathlib import Path
 
-from validation_stats import pick_best
+from validation_stats import pick_best, rule_of
 
 
 def best_upto(run: Path, step: int):
     rows = [r for r in csv.DictReader(open(run / "validation.csv")) if int(r["step"]) <= step]
-    best = pick_best(rows)
+    best = pick_best(rows, **rule_of(run))
     late = [float(r["success_rate"]) for r in rows if int(r["step"]) > step // 2]
     return int(best["step"]), float(best["success_rate"]), sum(late) / max(len(late), 1)
 

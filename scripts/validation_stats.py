@@ -29,12 +29,15 @@ def after_convergence(success, level=0.90):
 
 
 def pick_best(rows, max_rmse=3.0, success="success_rate", rmse="formation_dist_rmse_m",
-              clear_margin=None):
-    """The training's rule (train::validate): the highest success among rows whose formation
-    distance RMS is within max_rmse (the earliest on ties), else the lowest RMS. With
-    `clear_margin` (a run with `train.validate_clear_episodes`, its `validate_success_margin`):
-    among the qualified rows within that margin of the best success, the lowest
-    `clear_angle_rmse_deg` (NaN or missing last; the earliest on ties)."""
+              clear_margin=None, by="clear_angle"):
+    """The training's rule (train::validate::best_by): the highest success among rows whose
+    formation distance RMS is within max_rmse (the earliest on ties), else the lowest RMS. With
+    `clear_margin` (the run's `validate_success_margin`, where ties are broken): among the
+    qualified rows within that margin of the best success, the lowest angle of `by` —
+    "clear_angle" (`clear_angle_rmse_deg`, the clear-water episodes) or "angle"
+    (`formation_angle_rmse_deg`, the validation episodes' own; `train.validate_tie_break`) —
+    NaN or missing last, the earliest on ties."""
+    column = {"clear_angle": "clear_angle_rmse_deg", "angle": "formation_angle_rmse_deg"}[by]
     ok = [r for r in rows if float(r[rmse]) <= max_rmse]
     if not ok:
         return min(rows, key=lambda r: float(r[rmse]))
@@ -43,10 +46,24 @@ def pick_best(rows, max_rmse=3.0, success="success_rate", rmse="formation_dist_r
         return top
 
     def angle(r):
-        a = float(r.get("clear_angle_rmse_deg", "nan"))
+        a = float(r.get(column, "nan"))
         return math.inf if math.isnan(a) else a
     floor = float(top[success]) - clear_margin - 1e-12
     return min((r for r in ok if float(r[success]) >= floor), key=lambda r: (angle(r), int(r["step"])))
+
+
+def rule_of(run):
+    """The selection rule a run trained under, from its config.toml `[train]` (the defaults of
+    src/config.rs where a key is absent): the keyword arguments of `pick_best`. Ties are broken
+    with `validate_tie_break = "angle"`, or with the default "clear_angle" where the run flew
+    clear-water episodes (`validate_clear_episodes` > 0); otherwise success alone decides."""
+    import tomllib
+    train = tomllib.loads((pathlib.Path(run) / "config.toml").read_text()).get("train", {})
+    by = train.get("validate_tie_break", "clear_angle")
+    ties = by == "angle" or train.get("validate_clear_episodes", 0) > 0
+    return {"max_rmse": float(train.get("validate_max_dist_rmse", 3.0)),
+            "clear_margin": float(train.get("validate_success_margin", 0.01)) if ties else None,
+            "by": by}
 
 
 def stats(run):

@@ -1104,3 +1104,71 @@ fn validation_matched_keeps_the_checkpoint_best_checkpoint_txt_names() {
     assert_input_error(&o, &["b/seed_1/best_checkpoint.txt", "step_7500"]);
     assert!(o.stdout.is_empty(), "nothing printed before the error");
 }
+
+/// `scripts/validation_stats.py`'s `rule_of` + `pick_best` (what `matched_budget.py` picks
+/// offline) choose the checkpoint `train::validate::best_by` chooses under the rule of the same
+/// run's config.toml, for each tie-break: success alone, the clear-water angle, the validation
+/// angle.
+#[test]
+fn the_offline_pick_mirrors_the_trainings_rule_for_each_tie_break() {
+    use shoal::config::{Config, TieBreak};
+    use shoal::train::validate::{Row, Rule, best_by};
+    let d = common::TempDir::new("offline_pick");
+    // Steps 2 500-12 500: success, distance, validation angle, clear-water angle. 12 500 has the
+    // best success but a distance over the 3 m line.
+    let table = [
+        (2500u64, 0.95, 1.0, 9.0, 1.0),
+        (5000, 0.99, 1.0, 8.0, 5.0),
+        (7500, 0.985, 1.0, 2.0, 3.0),
+        (10000, 0.981, 1.0, 7.0, 0.5),
+        (12500, 1.0, 4.0, 1.0, 0.1),
+    ];
+    let mut csv = String::from(
+        "step,wall_s,formation_steps,success_rate,collision_rate,formation_dist_rmse_m,formation_angle_rmse_deg,best,clear_angle_rmse_deg\n",
+    );
+    let rows: Vec<Row> = table
+        .iter()
+        .map(|&(step, success, dist_rmse, angle, clear_angle)| {
+            csv += &format!("{step},1.0,32,{success},0.0,{dist_rmse},{angle},0,{clear_angle}\n");
+            Row {
+                step,
+                wall_s: 1.0,
+                success,
+                dist_rmse,
+                angle,
+                clear_angle,
+            }
+        })
+        .collect();
+    let mut seen = Vec::new();
+    for (name, clear, by) in [
+        ("alone", 0, TieBreak::ClearAngle),
+        ("clear", 64, TieBreak::ClearAngle),
+        ("angle", 0, TieBreak::Angle),
+    ] {
+        let mut cfg = Config::default();
+        cfg.train.validate_clear_episodes = clear;
+        cfg.train.validate_tie_break = by;
+        let run = d.join(name);
+        std::fs::create_dir_all(&run).unwrap();
+        std::fs::write(run.join("validation.csv"), &csv).unwrap();
+        std::fs::write(run.join("config.toml"), cfg.to_toml()).unwrap();
+        let want = best_by(&rows, &Rule::of(&cfg)).unwrap().step;
+        let code = format!(
+            "import sys; sys.path.insert(0, {scripts:?}); import validation_stats as v; \
+             print(int(v.pick_best(v.rows({run:?}), **v.rule_of({run:?}))['step']))",
+            scripts = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts"),
+            run = run.to_str().unwrap(),
+        );
+        let mut cmd = std::process::Command::new("python3");
+        cmd.args(["-c", &code]);
+        let Some(o) = output_unless_missing(cmd, "validation_stats.py") else {
+            return;
+        };
+        assert!(o.status.success(), "{}", stderr(&o));
+        let got: u64 = String::from_utf8(o.stdout).unwrap().trim().parse().unwrap();
+        assert_eq!(got, want, "{name}");
+        seen.push(got);
+    }
+    assert_eq!(seen, [5000, 10000, 7500], "three rules, three picks");
+}
