@@ -196,13 +196,8 @@ fn by_slot_speed(traces: &[shoal::eval::Trace], cfg: &shoal::config::Config) {
         let mut last_beyond = vec![f32::NEG_INFINITY; slots.len()];
         for (i, &t) in tr.t.iter().enumerate() {
             for (k, &(parent, d, lam)) in slots.iter().enumerate() {
-                let p = tr.veh[i][parent];
-                let (sp, cp) = p[2].sin_cos();
-                let (sa, ca) = (p[2] + lam).sin_cos();
-                let vx = p[3] * cp - p[4] * sp - p[5] * d * sa;
-                let vy = p[3] * sp + p[4] * cp + p[5] * d * ca;
-                let speed = vx.hypot(vy);
-                if shoal::sim::reward::slot_speed_excess(&p, d, lam, 0.0, 0.0, lo, hi) > 0.0 {
+                let speed = shoal::sim::reward::slot_speed(&tr.veh[i][parent], d, lam, 0.0, 0.0);
+                if !(lo..=hi).contains(&speed) {
                     last_beyond[k] = t;
                 }
                 if t < shoal::eval::FORM_UP_S || i >= tr.formation_error.len() {
@@ -220,13 +215,6 @@ fn by_slot_speed(traces: &[shoal::eval::Trace], cfg: &shoal::config::Config) {
             }
         }
     }
-    let rms = |(s, n): (f64, u64)| {
-        if n > 0 {
-            (s / n as f64).sqrt()
-        } else {
-            f64::NAN
-        }
-    };
     speeds.sort_by(f32::total_cmp);
     let p95 = speeds
         .get((speeds.len() as f64 * 0.95) as usize)
@@ -236,9 +224,18 @@ fn by_slot_speed(traces: &[shoal::eval::Trace], cfg: &shoal::config::Config) {
     let share = beyond.1 as f64 / (reach.1 + beyond.1).max(1) as f64;
     println!(
         "## angle_by_slot_speed v_range={lo:.2}..{hi:.2} beyond_share={share:.3} reachable_rms_deg={:.3} beyond_rms_deg={:.3} slot_speed_p95={p95:.2}",
-        rms(reach),
-        rms(beyond)
+        rms_of(reach),
+        rms_of(beyond)
     );
+}
+
+/// The RMS of `n` squares summing to `s` (NaN for none).
+fn rms_of((s, n): (f64, u64)) -> f64 {
+    if n > 0 {
+        (s / n as f64).sqrt()
+    } else {
+        f64::NAN
+    }
 }
 
 /// Where the pooled formation error sits: for distance and angle, `## METRIC pooled=… (trainer
@@ -247,12 +244,7 @@ fn by_slot_speed(traces: &[shoal::eval::Trace], cfg: &shoal::config::Config) {
 /// worst5_share=… (the share of the pooled squared error those episodes carry)`.
 fn concentration(recs: &[shoal::eval::EpisodeRecord]) {
     let rms = |parts: &mut dyn Iterator<Item = (f64, u64)>| {
-        let (s, n) = parts.fold((0.0, 0u64), |(s, n), (a, b)| (s + a, n + b));
-        if n > 0 {
-            (s / n as f64).sqrt()
-        } else {
-            f64::NAN
-        }
+        rms_of(parts.fold((0.0, 0u64), |(s, n), (a, b)| (s + a, n + b)))
     };
     for (name, pick) in [("dist_rms_m", 0usize), ("angle_rms_deg", 1)] {
         let sq = |r: &shoal::eval::EpisodeRecord| {
@@ -303,17 +295,10 @@ fn by_leader_turn(traces: &[shoal::eval::Trace]) {
             }
         }
     }
-    let rms = |(s, n): (f64, u64)| {
-        if n > 0 {
-            (s / n as f64).sqrt()
-        } else {
-            f64::NAN
-        }
-    };
     let share = steady.1 as f64 / (steady.1 + turning.1).max(1) as f64;
     println!(
         "## angle_by_leader_turn steady_share={share:.3} steady_rms_deg={:.3} turning_rms_deg={:.3}",
-        rms(steady),
-        rms(turning)
+        rms_of(steady),
+        rms_of(turning)
     );
 }

@@ -652,6 +652,18 @@ fn failure_share_charges_a_vehicle_with_followers_a_share_of_another_vehicles_co
     assert_eq!((0..3).map(|v| failure(&env, v)).sum::<f32>(), 0.0);
 }
 
+/// `posed`'s leader at 2.5 m/s already turning right at 0.25 rad/s, stepped at full thrust and
+/// full right rudder (the followers cruise).
+fn hard_right(env: &mut BatchedEnv) {
+    env.rows_mut()[0].veh[0][3] = 2.5;
+    env.rows_mut()[0].veh[0][5] = -0.25;
+    env.refresh_obs();
+    let mut act = cruise(3);
+    act[0] = 1.0;
+    act[1] = -1.0;
+    env.step(&act);
+}
+
 #[test]
 fn slot_speed_charges_the_leader_for_a_turn_its_followers_cannot_fly() {
     // `posed`'s leader cruises straight at 1.5 m/s: its slots move at its own speed, inside the
@@ -672,13 +684,7 @@ fn slot_speed_charges_the_leader_for_a_turn_its_followers_cannot_fly() {
     // the slot velocities by hand from the leader's state after the step.
     let turn = |cfg: &Config| {
         let mut env = posed(cfg);
-        env.rows_mut()[0].veh[0][3] = 2.5;
-        env.rows_mut()[0].veh[0][5] = -0.25;
-        env.refresh_obs();
-        let mut act = cruise(3);
-        act[0] = 1.0;
-        act[1] = -1.0;
-        env.step(&act);
+        hard_right(&mut env);
         (
             terms_of(&env, 0),
             env.rows()[0].veh[0],
@@ -714,15 +720,6 @@ fn slot_speed_charges_the_leader_for_a_turn_its_followers_cannot_fly() {
 /// setter) charges its leader what an environment configured with that gain charges.
 #[test]
 fn a_slot_speed_set_mid_run_charges_as_a_configured_one_would() {
-    let hard_right = |env: &mut BatchedEnv| {
-        env.rows_mut()[0].veh[0][3] = 2.5;
-        env.rows_mut()[0].veh[0][5] = -0.25;
-        env.refresh_obs();
-        let mut act = cruise(3);
-        act[0] = 1.0;
-        act[1] = -1.0;
-        env.step(&act);
-    };
     let mut cfg = Config::default();
     cfg.reward.slot_speed = 1.5;
     let mut want = posed(&cfg);

@@ -46,11 +46,21 @@ pub fn formation_terms(
     (-((d - d_des) / d_des).abs(), -wrap_pi(lam - a_des).abs())
 }
 
-/// How far the slot at `d_des`, `a_des` (rad, from the heading) of a vehicle in state `s`
-/// (`[x, y, ψ, u, v, r]`) asks its follower to fly outside `[lo, hi]` m/s through the water under
-/// a current of `vc` m/s toward `bc` rad: the slot's velocity is the vehicle's plus `r` times the
-/// slot's offset turned by 90°; returns `max(0, |w| − hi, lo − |w|)` for `w` that velocity less
-/// the current. Twin: `slot_speed_excess`.
+/// The speed through the water at which a follower holding the slot at `d_des`, `a_des` (rad,
+/// from the heading) of a vehicle in state `s` (`[x, y, ψ, u, v, r]`) must fly under a current of
+/// `vc` m/s toward `bc` rad: the slot's velocity is the vehicle's plus `r` times the slot's
+/// offset turned by 90°, less the current. Twin: `slot_speed`.
+#[inline]
+pub fn slot_speed(s: &[f32; 6], d_des: f32, a_des: f32, vc: f32, bc: f32) -> f32 {
+    let (sp, cp) = s[2].sin_cos();
+    let (sa, ca) = (s[2] + a_des).sin_cos();
+    let wx = cp * s[3] - sp * s[4] - s[5] * d_des * sa - vc * bc.cos();
+    let wy = sp * s[3] + cp * s[4] + s[5] * d_des * ca - vc * bc.sin();
+    (wx * wx + wy * wy).sqrt()
+}
+
+/// How far [`slot_speed`] lies outside `[lo, hi]` m/s: `max(0, w − hi, lo − w)`.
+/// Twin: `slot_speed_excess`.
 #[inline]
 pub fn slot_speed_excess(
     s: &[f32; 6],
@@ -61,11 +71,7 @@ pub fn slot_speed_excess(
     lo: f32,
     hi: f32,
 ) -> f32 {
-    let (sp, cp) = s[2].sin_cos();
-    let (sa, ca) = (s[2] + a_des).sin_cos();
-    let wx = cp * s[3] - sp * s[4] - s[5] * d_des * sa - vc * bc.cos();
-    let wy = sp * s[3] + cp * s[4] + s[5] * d_des * ca - vc * bc.sin();
-    let w = (wx * wx + wy * wy).sqrt();
+    let w = slot_speed(s, d_des, a_des, vc, bc);
     (w - hi).max(lo - w).max(0.0)
 }
 

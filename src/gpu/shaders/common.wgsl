@@ -159,14 +159,19 @@ fn formation_terms(lx: f32, ly: f32, lpsi: f32, fx: f32, fy: f32, d_des: f32, a_
     return vec2<f32>(-abs((g.x - d_des) / d_des), -abs(wrap_pi(g.y - a_des)));
 }
 
-fn slot_speed_excess(s0: f32, s1: f32, s2: f32, s3: f32, s4: f32, s5: f32, d_des: f32, a_des: f32, vc: f32, bc: f32, lo: f32, hi: f32) -> f32 {
-    let sp = sin(s2);
-    let cp = cos(s2);
-    let sa = sin(s2 + a_des);
-    let ca = cos(s2 + a_des);
-    let wx = cp * s3 - sp * s4 - s5 * d_des * sa - vc * cos(bc);
-    let wy = sp * s3 + cp * s4 + s5 * d_des * ca - vc * sin(bc);
-    let w = sqrt(wx * wx + wy * wy);
+// The slot's speed through the water for a vehicle heading `psi` with body velocity (u, v, r).
+fn slot_speed(psi: f32, u: f32, v: f32, r: f32, d_des: f32, a_des: f32, vc: f32, bc: f32) -> f32 {
+    let sp = sin(psi);
+    let cp = cos(psi);
+    let sa = sin(psi + a_des);
+    let ca = cos(psi + a_des);
+    let wx = cp * u - sp * v - r * d_des * sa - vc * cos(bc);
+    let wy = sp * u + cp * v + r * d_des * ca - vc * sin(bc);
+    return sqrt(wx * wx + wy * wy);
+}
+
+fn slot_speed_excess(psi: f32, u: f32, v: f32, r: f32, d_des: f32, a_des: f32, vc: f32, bc: f32, lo: f32, hi: f32) -> f32 {
+    let w = slot_speed(psi, u, v, r, d_des, a_des, vc, bc);
     return max(max(w - hi, lo - w), 0.0);
 }
 

@@ -424,7 +424,7 @@ fn reward_terms(v: u32, input: vec2<f32>, events: u32, failed: u32) {
         var n = 0u;
         for (var w = 1u; w < params.nveh; w++) {
             if (params.parent[w] == v) {
-                ex += slot_speed_excess(s.s[0], s.s[1], s.s[2], s.s[3], s.s[4], s.s[5], params.desired_dist[w], params.desired_angle[w], current.x, current.y, params.slot_v_lo, params.slot_v_hi);
+                ex += slot_speed_excess(s.s[2], s.s[3], s.s[4], s.s[5], params.desired_dist[w], params.desired_angle[w], current.x, current.y, params.slot_v_lo, params.slot_v_hi);
                 n += 1u;
             }
         }
