@@ -738,6 +738,15 @@ pub struct EnvConfig {
     /// With the extended part `neighbours`: the range within which a vehicle senses the nearest
     /// other vehicle, m of centre distance (default: 20.0)
     pub neighbour_range: f32,
+    /// The fastest turn of a vehicle with followers (the leader; F1 and F2 in the five-vehicle
+    /// tree), deg/s; 0 = none. With a limit, that vehicle's rudder action becomes a yaw-rate
+    /// command, `r_cmd = −a_δ · leader_turn_limit` (positive still turns it clockwise), which a
+    /// fixed yaw-rate loop turns into rudder at every integration step
+    /// (`vehicle::rate_loop_rudder`). Not in the paper: a follower on the outer slot of a leader
+    /// flying 2 m/s must outrun the REMUS's 2.83 m/s in any turn faster than about 2.9°/s, so a
+    /// formation can only hold its angle through turns its slowest follower can fly (MODEL.md,
+    /// "The leader's turn limit") (default: 0.0)
+    pub leader_turn_limit: f32,
 }
 
 impl Default for EnvConfig {
@@ -758,6 +767,7 @@ impl Default for EnvConfig {
             displaced_jitter: 40.0,
             geofence_range: 100.0,
             neighbour_range: 20.0,
+            leader_turn_limit: 0.0,
         }
     }
 }
@@ -1090,6 +1100,12 @@ impl Config {
             e.arena_size as f64,
         )?;
         range("env.start_jitter", e.start_jitter as f64, 0.0, 50.0)?;
+        range(
+            "env.leader_turn_limit",
+            e.leader_turn_limit as f64,
+            0.0,
+            30.0,
+        )?;
         range(
             "env.displaced_fraction",
             e.displaced_fraction as f64,

@@ -222,6 +222,11 @@ fn bad_variety_learner_and_eval_actor_keys_are_refused_with_their_names() {
             "[reward]\nslot_speed = -0.5\n",
             "reward.slot_speed",
         ),
+        (
+            "t.toml",
+            "[env]\nleader_turn_limit = 45.0\n",
+            "env.leader_turn_limit",
+        ),
         ("n.toml", "[train.td3]\nn_step = 0\n", "train.td3.n_step"),
         (
             "l.toml",

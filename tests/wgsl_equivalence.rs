@@ -260,12 +260,22 @@ fn equivalent(approach: u8, observation: ObservationKind) {
 }
 
 fn equivalent_with_parts(approach: u8, observation: ObservationKind, parts: Option<Vec<ObsPart>>) {
+    equivalent_with(approach, observation, parts, |_| {});
+}
+
+fn equivalent_with(
+    approach: u8,
+    observation: ObservationKind,
+    parts: Option<Vec<ObsPart>>,
+    edit: impl Fn(&mut Config),
+) {
     let name = format!("wgsl_equals_cpu_approach_{approach}_{observation:?}_{parts:?}");
     let Some(dev) = test_adapter(&name) else {
         return;
     };
     let mut cfg = config(approach, observation);
     cfg.extended_parts = parts;
+    edit(&mut cfg);
     // Starts lie 200-300 m from every edge: a geofence range beyond that keeps its distance
     // reading off its clip.
     cfg.env.geofence_range = 320.0;
@@ -462,6 +472,17 @@ fn wgsl_equals_cpu_with_the_followers_errors() {
             ObsPart::Followers,
         ]),
     );
+}
+
+/// The leader's turn limit (`env.leader_turn_limit`): its rudder action a yaw-rate command, held
+/// by the rate loop at every integration step, in the kernel as in the reference; both approaches.
+#[test]
+fn wgsl_equals_cpu_with_the_leader_turn_limit() {
+    for approach in [1, 2] {
+        equivalent_with(approach, ObservationKind::Extended, None, |c| {
+            c.env.leader_turn_limit = 3.0;
+        });
+    }
 }
 
 /// Randomised starts (the leader's pose, each follower within `start_jitter` of its slot) and the

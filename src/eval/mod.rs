@@ -242,23 +242,44 @@ pub fn run(
                 record_sample(tr, &p, &env, i, &a, h);
             }
         }
+        // Each vehicle's previous rudder and this decision's inputs as they start.
+        let started: Vec<(f32, f32, f32)> = (0..n * nveh)
+            .map(|k| {
+                let (i, v) = (k / nveh, k % nveh);
+                let row = &env.rows()[i];
+                let (x, c) = p.command(v, a[k * 2], a[k * 2 + 1]);
+                (row.prev_rudder[v], x, p.rudder_for(v, c, &row.veh[v]))
+            })
+            .collect();
+        env.step_host(&a);
+        let out = env.output();
         for i in 0..n {
-            if live[i] {
-                for v in 0..nveh {
-                    let (x, d) = p
-                        .limits
-                        .action_to_inputs(a[(i * nveh + v) * 2], a[(i * nveh + v) * 2 + 1]);
-                    recs[i].effort.0 +=
-                        (x.abs() / p.limits.thrust[1] + d.abs() / p.limits.rudder_max) as f64;
-                    recs[i].effort.1 += 1;
-                    let prev = env.rows()[i].prev_rudder[v];
-                    recs[i].rudder_change.0 += ((d - prev).abs() as f64).to_degrees();
-                    recs[i].rudder_change.1 += 1;
+            if !live[i] {
+                continue;
+            }
+            let ended = out.terminated[i] || out.truncated[i];
+            for v in 0..nveh {
+                let (prev, x, d0) = started[i * nveh + v];
+                // The rudder applied last in the decision; a turn-limited vehicle's rate loop
+                // moves it at every integration step, and where the episode ended the reset has
+                // cleared it, so the rudder the decision started with stands in (MODEL.md).
+                let d = if p.turn_limit[v] > 0.0 && !ended {
+                    env.rows()[i].prev_rudder[v]
+                } else {
+                    d0
+                };
+                recs[i].effort.0 +=
+                    (x.abs() / p.limits.thrust[1] + d.abs() / p.limits.rudder_max) as f64;
+                recs[i].effort.1 += 1;
+                recs[i].rudder_change.0 += ((d - prev).abs() as f64).to_degrees();
+                recs[i].rudder_change.1 += 1;
+                if i < rec_n
+                    && let Some(last) = traces[i].inputs.last_mut()
+                {
+                    last[v][1] = d.to_degrees();
                 }
             }
         }
-        env.step_host(&a);
-        let out = env.output();
         for i in 0..n {
             if !live[i] {
                 continue;
@@ -346,10 +367,9 @@ fn record_sample(tr: &mut Trace, p: &EnvParams, env: &VecEnv, i: usize, a: &[f32
     tr.inputs.push(
         (0..nveh)
             .map(|v| {
-                let (x, d) = p
-                    .limits
-                    .action_to_inputs(a[(i * nveh + v) * 2], a[(i * nveh + v) * 2 + 1]);
-                [x, d.to_degrees()]
+                let k = i * nveh + v;
+                let (x, c) = p.command(v, a[k * 2], a[k * 2 + 1]);
+                [x, p.rudder_for(v, c, &row.veh[v]).to_degrees()]
             })
             .collect(),
     );

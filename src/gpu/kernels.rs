@@ -103,7 +103,14 @@ pub fn shared_constants() -> String {
         out.push_str(&format!("const {name}: u32 = {v}u;\n"));
     }
     // `{:?}` writes the shortest decimal that reads back to the same f32.
-    for (name, v) in [("COLLINEAR_SIN", crate::sim::geometry::COLLINEAR_SIN)] {
+    for (name, v) in [
+        ("COLLINEAR_SIN", crate::sim::geometry::COLLINEAR_SIN),
+        ("RATE_LOOP_GAIN", crate::sim::vehicle::RATE_LOOP_GAIN),
+        (
+            "RATE_LOOP_FEEDFORWARD",
+            crate::sim::vehicle::RATE_LOOP_FEEDFORWARD,
+        ),
+    ] {
         out.push_str(&format!("const {name}: f32 = {v:?};\n"));
     }
     out

@@ -209,12 +209,14 @@ pub struct GpuParams {
     pub slot_speed: f32,
     pub slot_v_lo: f32,
     pub slot_v_hi: f32,
+    /// Rad/s; 0: the rudder action is the rudder.
+    pub turn_limit: [f32; MAX_VEHICLES],
 }
 
 /// Size of `GpuParams` in bytes (also the WGSL struct's size, checked by the naga test).
 pub const GPU_PARAMS_BYTES: usize = std::mem::size_of::<GpuParams>();
 const _: () =
-    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 7 * MAX_VEHICLES + 20));
+    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 8 * MAX_VEHICLES + 20));
 
 impl GpuParams {
     /// Packs the parameters; derived values (radians, φ = exp(−Δt/T), the delay law's mass) are
@@ -270,6 +272,7 @@ impl GpuParams {
         g.angle_bonus_width = cfg.reward.angle_bonus_width_deg.to_radians();
         g.slot_speed = cfg.reward.slot_speed;
         [g.slot_v_lo, g.slot_v_hi] = p.slot_speeds;
+        g.turn_limit[..p.nveh].copy_from_slice(&p.turn_limit);
         g.w[..NUM_TERMS].copy_from_slice(&cfg.reward.weights());
         let c = &cfg.current;
         g.cur_speed_min = c.speed_range[0];

@@ -482,6 +482,31 @@ fn geofence(cfg: &Config, o: &mut Vec<ObsElement>, own: &str) {
     }
 }
 
+/// What vehicle `v`'s rudder action means on the vehicle: the rudder, or for a vehicle with
+/// followers under `env.leader_turn_limit` the yaw-rate command and the loop that holds it.
+fn rudder_mapping(cfg: &Config, v: usize, lim: &ActuatorLimits) -> String {
+    let leads = cfg
+        .formation
+        .followers
+        .iter()
+        .any(|f| f.leader as usize == v);
+    if leads && cfg.env.leader_turn_limit > 0.0 {
+        format!(
+            "a yaw-rate command r_cmd = −{limit} · a deg/s (positive a turns the vehicle clockwise, to starboard), held by a rate loop at every {dt} s integration step: δ_r = clamp({k} · (r − r_cmd) + {ff} · r_cmd, ±{max}°), r and r_cmd in rad/s, δ_r in rad (env.leader_turn_limit; shoal::sim::vehicle::rate_loop_rudder)",
+            limit = cfg.env.leader_turn_limit,
+            dt = cfg.vehicle.dt,
+            k = crate::sim::vehicle::RATE_LOOP_GAIN,
+            ff = crate::sim::vehicle::RATE_LOOP_FEEDFORWARD,
+            max = lim.rudder_max.to_degrees(),
+        )
+    } else {
+        format!(
+            "δ_r = {} · a degrees, positive turns the vehicle clockwise (to starboard)",
+            lim.rudder_max.to_degrees()
+        )
+    }
+}
+
 /// `contract.json`: per role, the observation element by element, the action mapping, the
 /// decision interval and the configuration the policy was trained with.
 pub fn contract(policy: &Policy) -> Value {
@@ -500,6 +525,7 @@ pub fn contract(policy: &Policy) -> Value {
             .filter(|x| role_of(cfg, *x) == r)
             .collect();
         let obs = observation(cfg, v);
+        let rudder = rudder_mapping(cfg, v, &lim);
         roles.insert(
             role.to_string(),
             json!({
@@ -509,7 +535,7 @@ pub fn contract(policy: &Policy) -> Value {
                 "observation": obs,
                 "action": [
                     {"name": "thrust", "range": [-1.0, 1.0], "maps_to": format!("X_prop = {mid} + {half} · a N, in [{}, {}] N (clamped)", lim.thrust[0], lim.thrust[1])},
-                    {"name": "rudder", "range": [-1.0, 1.0], "maps_to": format!("δ_r = {} · a degrees, positive turns the vehicle clockwise (to starboard)", lim.rudder_max.to_degrees())},
+                    {"name": "rudder", "range": [-1.0, 1.0], "maps_to": rudder},
                 ],
             }),
         );
@@ -643,6 +669,25 @@ mod tests {
                     assert_eq!(names.len(), els.len(), "names are unique");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn the_contract_names_the_rate_loop_for_a_turn_limited_leader_only() {
+        let lim = ActuatorLimits::default();
+        let mut cfg = Config::default();
+        for v in 0..cfg.num_vehicles() {
+            assert!(rudder_mapping(&cfg, v, &lim).starts_with("δ_r = 20 · a degrees"));
+        }
+        cfg.env.leader_turn_limit = 2.5;
+        let leader = rudder_mapping(&cfg, 0, &lim);
+        assert!(leader.contains("r_cmd = −2.5 · a deg/s"), "{leader}");
+        assert!(
+            leader.contains("clamp(2 · (r − r_cmd) + 0.5 · r_cmd, ±20°)"),
+            "{leader}"
+        );
+        for v in 1..cfg.num_vehicles() {
+            assert!(rudder_mapping(&cfg, v, &lim).starts_with("δ_r = 20 · a degrees"));
         }
     }
 

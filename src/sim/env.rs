@@ -25,7 +25,9 @@ use crate::sim::reward::{
     NUM_TERMS, avoid_penalty, formation_terms, rudder_change, slot_speed_excess, term, total_reward,
 };
 use crate::sim::rng::{Key, Stream, normal, uniform_range, uniform01};
-use crate::sim::vehicle::{ActuatorLimits, Plant, VehicleState, rk4_step, steady_speeds};
+use crate::sim::vehicle::{
+    ActuatorLimits, Plant, VehicleState, rate_loop_rudder, rk4_step, steady_speeds,
+};
 
 /// Bits of `StepOutput::events`: what happened to a row during the step.
 pub mod event {
@@ -105,6 +107,9 @@ pub struct EnvParams {
     pub obstacles_active: bool,
     /// A follower's steady speed range, m/s (`vehicle::steady_speeds`; `reward.slot_speed`).
     pub slot_speeds: [f32; 2],
+    /// Each vehicle's turn limit, rad/s (`env.leader_turn_limit` for a vehicle with followers,
+    /// 0 for the others and without the key): above 0 its rudder action is a yaw-rate command.
+    pub turn_limit: Vec<f32>,
 }
 
 impl EnvParams {
@@ -146,7 +151,6 @@ impl EnvParams {
             substeps,
             ring_len,
             nveh,
-            parent,
             desired_dist,
             desired_angle,
             obs_dim,
@@ -160,7 +164,44 @@ impl EnvParams {
             },
             obstacles_active: true,
             slot_speeds: steady_speeds(&plant, &ActuatorLimits::default(), cfg.vehicle.dt),
+            turn_limit: (0..nveh)
+                .map(|v| {
+                    if (1..nveh).any(|w| parent[w] == v) {
+                        cfg.env.leader_turn_limit.to_radians()
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+            parent,
         })
+    }
+
+    /// Vehicle `v`'s command for one decision from its normalised action: `(X_prop N, c)`, where
+    /// `c` is the rudder, rad, or for a turn-limited vehicle the yaw rate its rate loop holds,
+    /// rad/s (`−a_δ · limit`, so that a positive action turns clockwise either way). Twin:
+    /// `command`.
+    #[inline]
+    pub fn command(&self, v: usize, a_thrust: f32, a_rudder: f32) -> (f32, f32) {
+        let (x, d) = self.limits.action_to_inputs(a_thrust, a_rudder);
+        let limit = self.turn_limit[v];
+        if limit > 0.0 {
+            (x, -limit * a_rudder.clamp(-1.0, 1.0))
+        } else {
+            (x, d)
+        }
+    }
+
+    /// The rudder, rad, that vehicle `v`'s command `c` (from [`EnvParams::command`]) asks for in
+    /// state `s`: `c` itself, or the rate loop's rudder for a turn-limited vehicle. Twin:
+    /// `rudder_for`.
+    #[inline]
+    pub fn rudder_for(&self, v: usize, c: f32, s: &VehicleState) -> f32 {
+        if self.turn_limit[v] > 0.0 {
+            rate_loop_rudder(c, s[5], self.limits.rudder_max)
+        } else {
+            c
+        }
     }
 
     fn slots(&self) -> usize {
@@ -754,9 +795,13 @@ fn step_row(
     let cfg = &p.cfg;
     let nveh = p.nveh;
     let dt = cfg.vehicle.dt;
+    // Thrust and rudder commands; `inputs` holds the rudder applied last (the rate loop's, for a
+    // turn-limited vehicle, changes at every integration step).
+    let mut commands = [(0.0f32, 0.0f32); crate::config::MAX_VEHICLES];
     let mut inputs = [(0.0f32, 0.0f32); crate::config::MAX_VEHICLES];
     for v in 0..nveh {
-        inputs[v] = p.limits.action_to_inputs(act[2 * v], act[2 * v + 1]);
+        commands[v] = p.command(v, act[2 * v], act[2 * v + 1]);
+        inputs[v] = commands[v];
     }
     let (vc, bc) = (row.current[0], row.current[1]);
     let ends_on_collision = cfg.env.collision_ends_episode;
@@ -764,6 +809,7 @@ fn step_row(
     let mut failed = 0u32; // bit v: vehicle v collided or left the arena
     for _ in 0..p.substeps {
         for v in 0..nveh {
+            inputs[v].1 = p.rudder_for(v, commands[v].1, &row.veh[v]);
             row.veh[v] = rk4_step(&p.plant, &row.veh[v], inputs[v].0, inputs[v].1, vc, bc, dt);
         }
         row.head = (row.head + 1) % p.ring_len;

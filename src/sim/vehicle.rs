@@ -124,6 +124,23 @@ impl ActuatorLimits {
     }
 }
 
+/// Proportional gain of [`rate_loop_rudder`], rad of rudder per rad/s of yaw-rate error.
+pub const RATE_LOOP_GAIN: f32 = 2.0;
+/// Feed-forward of [`rate_loop_rudder`], rad of rudder per rad/s of commanded yaw rate: about
+/// the rudder that holds a steady turn of the paper's REMUS at 1.3–2.8 m/s (the plant is
+/// directionally unstable, so a steady turn needs rudder *against* it; MODEL.md).
+pub const RATE_LOOP_FEEDFORWARD: f32 = 0.5;
+
+/// The rudder (rad) of a yaw-rate loop that holds `r_cmd` (rad/s) from the present yaw rate `r`:
+/// `RATE_LOOP_GAIN · (r − r_cmd) + RATE_LOOP_FEEDFORWARD · r_cmd`, clamped to `±rudder_max`. A
+/// positive rudder turns the vehicle clockwise (`r` < 0). Run at every integration step for a
+/// vehicle with `env.leader_turn_limit` (MODEL.md, "The leader's turn limit"). Twin:
+/// `rate_loop_rudder`.
+#[inline]
+pub fn rate_loop_rudder(r_cmd: f32, r: f32, rudder_max: f32) -> f32 {
+    (RATE_LOOP_GAIN * (r - r_cmd) + RATE_LOOP_FEEDFORWARD * r_cmd).clamp(-rudder_max, rudder_max)
+}
+
 /// The steady straight-line speeds at the ends of the thrust range, m/s: the plant integrated
 /// from rest with the rudder centred and no current for 600 s in steps of `dt` (1.36 and 2.83 m/s
 /// for the paper's REMUS at 3 and 13 N). A follower can hold any speed between them.
@@ -319,5 +336,47 @@ mod tests {
         assert_eq!(l.action_to_inputs(1.0, 1.0), (13.0, 20f32.to_radians()));
         assert_eq!(l.action_to_inputs(0.0, 0.0), (8.0, 0.0));
         assert_eq!(l.action_to_inputs(5.0, -7.0), (13.0, -20f32.to_radians()));
+    }
+
+    /// The rate loop run at every 0.1 s integration step holds a commanded turn within 0.75°/s (and
+    /// never past 1°/s beyond it) from the thrust floor to full thrust, where the open rudder
+    /// would spiral at about 18°/s whatever its deflection.
+    #[test]
+    fn the_rate_loop_holds_a_commanded_turn_at_every_thrust() {
+        let plant = Plant::new(Preset::Paper.coefficients(0.0, 0.0));
+        let l = ActuatorLimits::default();
+        for x_prop in [3.0f32, 8.0, 13.0] {
+            for cmd_deg in [-3.0f32, 1.0, 3.0, 6.0] {
+                let cmd = cmd_deg.to_radians();
+                let mut s = [0.0, 0.0, 0.0, 2.0, 0.0, 0.0];
+                let mut peak = 0.0f32;
+                for k in 0..1200 {
+                    let d = rate_loop_rudder(cmd, s[5], l.rudder_max);
+                    s = rk4_step(&plant, &s, x_prop, d, 0.0, 0.0, 0.1);
+                    if k > 100 {
+                        peak = peak.max(s[5].to_degrees() * cmd_deg.signum());
+                    }
+                }
+                let r = s[5].to_degrees();
+                assert!(
+                    (r - cmd_deg).abs() <= 0.75,
+                    "{x_prop} N, {cmd_deg} °/s: settles at {r} °/s"
+                );
+                assert!(
+                    peak <= cmd_deg.abs() + 1.0,
+                    "{x_prop} N, {cmd_deg} °/s: peak {peak}"
+                );
+            }
+        }
+        // Without the loop a small fixed rudder spirals.
+        let mut s = [0.0, 0.0, 0.0, 2.0, 0.0, 0.0];
+        for _ in 0..600 {
+            s = rk4_step(&plant, &s, 8.0, 1f32.to_radians(), 0.0, 0.0, 0.1);
+        }
+        assert!(
+            s[5].abs().to_degrees() > 10.0,
+            "open loop: {} °/s",
+            s[5].to_degrees()
+        );
     }
 }

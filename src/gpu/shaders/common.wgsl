@@ -1,7 +1,8 @@
 // shoal — WGSL twins of src/sim/vehicle.rs, src/sim/geometry.rs and src/sim/reward.rs (needs rng.wgsl for the
 // constants and params.wgsl + a `params` binding). Every function has a Rust twin of the same name
 // and keeps its order of operations; the host joins the files (`kernels::render`).
-// Generated constants (gpu::kernels::shared_constants): MAX_SLOTS, NUM_TERMS, T_*, COLLINEAR_SIN.
+// Generated constants (gpu::kernels::shared_constants): MAX_SLOTS, NUM_TERMS, T_*, COLLINEAR_SIN,
+// RATE_LOOP_GAIN, RATE_LOOP_FEEDFORWARD.
 
 // ── vehicle.rs ───────────────────────────────────────────────────────────────────────────────
 struct State6 {
@@ -14,6 +15,10 @@ fn action_to_inputs(a_thrust: f32, a_rudder: f32) -> vec2<f32> {
     let mid = 0.5 * (params.thrust_min + params.thrust_max);
     let half = 0.5 * (params.thrust_max - params.thrust_min);
     return vec2<f32>(mid + half * at, params.rudder_max * ar);
+}
+
+fn rate_loop_rudder(r_cmd: f32, r: f32, rudder_max: f32) -> f32 {
+    return clamp(RATE_LOOP_GAIN * (r - r_cmd) + RATE_LOOP_FEEDFORWARD * r_cmd, -rudder_max, rudder_max);
 }
 
 fn derivs(st: State6, x_prop: f32, delta_r: f32, vc: f32, beta_c: f32) -> State6 {

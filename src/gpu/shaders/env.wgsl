@@ -729,13 +729,32 @@ fn nearest_vehicle(v: u32, range: f32) -> vec3<f32> {
     return vec3<f32>((best - range) / range, sin(b), cos(b));
 }
 
+fn command(v: u32, a_thrust: f32, a_rudder: f32) -> vec2<f32> {
+    let xd = action_to_inputs(a_thrust, a_rudder);
+    let limit = params.turn_limit[v];
+    if (limit > 0.0) {
+        return vec2<f32>(xd.x, -limit * clamp(a_rudder, -1.0, 1.0));
+    }
+    return xd;
+}
+
+fn rudder_for(v: u32, c: f32) -> f32 {
+    if (params.turn_limit[v] > 0.0) {
+        return rate_loop_rudder(c, veh[v].s[5], params.rudder_max);
+    }
+    return c;
+}
+
 fn step_row(key: Key) {
     let nveh = params.nveh;
     let dt = params.dt;
     let ab = row_env * nveh * 2u;
+    // Thrust and rudder commands; `inputs` holds the rudder applied last.
+    var commands: array<vec2<f32>, 16>;
     var inputs: array<vec2<f32>, 16>;
     for (var v = 0u; v < nveh; v++) {
-        inputs[v] = action_to_inputs(actions[ab + 2u * v], actions[ab + 2u * v + 1u]);
+        commands[v] = command(v, actions[ab + 2u * v], actions[ab + 2u * v + 1u]);
+        inputs[v] = commands[v];
     }
     let vc = current.x;
     let bc = current.y;
@@ -743,6 +762,7 @@ fn step_row(key: Key) {
     var failed = 0u;
     for (var sub = 0u; sub < params.substeps; sub++) {
         for (var v = 0u; v < nveh; v++) {
+            inputs[v].y = rudder_for(v, commands[v].y);
             veh[v] = rk4_step(veh[v], inputs[v].x, inputs[v].y, vc, bc, dt);
         }
         head = (head + 1u) % params.ring_len;

@@ -94,4 +94,6 @@ struct Params {
     slot_speed: f32,
     slot_v_lo: f32,
     slot_v_hi: f32,
+    // Rad/s; 0: the rudder action is the rudder.
+    turn_limit: array<f32, 16>,
 }

@@ -1,0 +1,72 @@
+//! `env.leader_turn_limit`: a vehicle with followers turns no faster than its limit, whatever its
+//! policy asks, while its followers keep the paper's rudder; with the key at 0 nothing changes.
+
+use shoal::config::Config;
+use shoal::sim::env::BatchedEnv;
+use shoal::sim::rng::{Key, Stream, uniform01};
+
+/// Rudder actions that swing between hard over either way every few decisions, thrust across
+/// its range: what an untrained policy asks.
+fn wild_actions(k: u32, n: usize, nveh: usize) -> Vec<f32> {
+    let key = Key::new(77, 0, k);
+    (0..n * nveh * 2)
+        .map(|j| {
+            let u = uniform01(key, Stream::Exploration, j as u32);
+            if j % 2 == 1 && (k / 6) % 2 == 0 {
+                if u < 0.5 { -1.0 } else { 1.0 }
+            } else {
+                2.0 * u - 1.0
+            }
+        })
+        .collect()
+}
+
+/// The highest |yaw rate| (deg/s) each vehicle reaches over 240 decisions of wild actions, and
+/// the actions' leader rudder commands applied (rad) at the end of each decision.
+fn peak_rates(cfg: &Config) -> (Vec<f32>, Vec<f32>) {
+    let n = 32;
+    let mut env = BatchedEnv::new(cfg, n, 0).unwrap();
+    let nveh = cfg.num_vehicles();
+    let mut peak = vec![0.0f32; nveh];
+    let mut rudders = vec![];
+    for k in 0..240 {
+        env.step(&wild_actions(k, n, nveh));
+        for row in env.rows() {
+            if row.t < 4 {
+                continue; // a fresh episode: the reset's state, not the limit's
+            }
+            for (v, s) in row.veh.iter().enumerate() {
+                peak[v] = peak[v].max(s[5].abs().to_degrees());
+            }
+            rudders.push(row.prev_rudder[0]);
+        }
+    }
+    (peak, rudders)
+}
+
+#[test]
+fn a_turn_limited_leader_stays_within_a_degree_per_second_of_its_limit_and_its_followers_do_not() {
+    let mut cfg = Config::default();
+    cfg.env.leader_turn_limit = 3.0;
+    let (peak, rudders) = peak_rates(&cfg);
+    assert!(peak[0] <= 4.0, "leader peak {} deg/s", peak[0]);
+    assert!(
+        peak[0] >= 2.0,
+        "the leader still turns: peak {} deg/s",
+        peak[0]
+    );
+    assert!(
+        peak[1] > 8.0 && peak[2] > 8.0,
+        "followers keep the paper's rudder: {peak:?}"
+    );
+    // The rate loop moves the rudder between the ends: it is not the action's ±20 deg.
+    let inner = rudders
+        .iter()
+        .filter(|d| d.abs() < 19f32.to_radians())
+        .count();
+    assert!(inner * 2 > rudders.len(), "{inner} of {}", rudders.len());
+
+    // Without the key the same actions spin the leader up.
+    let (free, _) = peak_rates(&Config::default());
+    assert!(free[0] > 10.0, "free leader peak {} deg/s", free[0]);
+}
