@@ -747,6 +747,14 @@ pub struct EnvConfig {
     /// formation can only hold its angle through turns its slowest follower can fly (MODEL.md,
     /// "The leader's turn limit") (default: 0.0)
     pub leader_turn_limit: f32,
+    /// With `leader_turn_limit`: the limit, deg/s, with an obstacle's surface at the vehicle; it
+    /// opens linearly from `leader_turn_limit` as the nearest obstacle's surface comes within
+    /// `leader_turn_near_range`. 0 = no opening; else at least `leader_turn_limit` (MODEL.md, "The
+    /// leader's turn limit") (default: 0.0)
+    pub leader_turn_limit_near: f32,
+    /// With `leader_turn_limit_near`: the obstacle surface distance, m, at which the limit starts
+    /// to open; at most `detection_range`, so the vehicle's sonar sees what opens it (default: 20.0)
+    pub leader_turn_near_range: f32,
 }
 
 impl Default for EnvConfig {
@@ -768,6 +776,8 @@ impl Default for EnvConfig {
             geofence_range: 100.0,
             neighbour_range: 20.0,
             leader_turn_limit: 0.0,
+            leader_turn_limit_near: 0.0,
+            leader_turn_near_range: 20.0,
         }
     }
 }
@@ -1105,6 +1115,33 @@ impl Config {
             e.leader_turn_limit as f64,
             0.0,
             30.0,
+        )?;
+        range(
+            "env.leader_turn_limit_near",
+            e.leader_turn_limit_near as f64,
+            0.0,
+            30.0,
+        )?;
+        if e.leader_turn_limit_near > 0.0 && e.leader_turn_limit_near < e.leader_turn_limit {
+            return Err((
+                "env.leader_turn_limit_near".into(),
+                format!(
+                    "{} deg/s is below env.leader_turn_limit ({} deg/s): the limit near an obstacle only opens",
+                    e.leader_turn_limit_near, e.leader_turn_limit
+                ),
+            ));
+        }
+        if e.leader_turn_limit_near > 0.0 && e.leader_turn_limit <= 0.0 {
+            return Err((
+                "env.leader_turn_limit_near".into(),
+                "needs env.leader_turn_limit above 0: it opens that limit".into(),
+            ));
+        }
+        range(
+            "env.leader_turn_near_range",
+            e.leader_turn_near_range as f64,
+            0.5,
+            e.detection_range as f64,
         )?;
         range(
             "env.displaced_fraction",

@@ -70,3 +70,52 @@ fn a_turn_limited_leader_stays_within_a_degree_per_second_of_its_limit_and_its_f
     let (free, _) = peak_rates(&Config::default());
     assert!(free[0] > 10.0, "free leader peak {} deg/s", free[0]);
 }
+
+/// `env.leader_turn_limit_near`: the leader's limit opens linearly as the nearest obstacle's
+/// surface comes within `leader_turn_near_range`, from the limit to the near limit at the surface;
+/// the followers stay without a limit, and an absent obstacle opens nothing.
+#[test]
+fn the_leaders_limit_opens_linearly_towards_an_obstacle_and_only_for_the_leader() {
+    let mut cfg = Config::default();
+    cfg.env.leader_turn_limit = 4.0;
+    cfg.env.leader_turn_limit_near = 12.0;
+    cfg.env.leader_turn_near_range = 20.0;
+    let mut env = BatchedEnv::new(&cfg, 1, 0).unwrap();
+    let p = env.params().clone();
+    let row = &mut env.rows_mut()[0];
+    let (x, y) = (row.veh[0][0], row.veh[0][1]);
+    for o in row.obstacles.iter_mut() {
+        *o = [0.0; 3];
+    }
+    let deg = |r: f32| r.to_degrees();
+    assert!((deg(p.limit_at(0, row)) - 4.0).abs() < 1e-4, "no obstacle");
+    // An obstacle of radius 5 whose surface lies at 30, 10 and 0 m east of the leader.
+    for (gap, want) in [(30.0f32, 4.0f32), (10.0, 8.0), (0.0, 12.0), (-1.0, 12.0)] {
+        row.obstacles[0] = [x + gap + 5.0, y, 5.0];
+        let got = deg(p.limit_at(0, row));
+        assert!(
+            (got - want).abs() < 1e-3,
+            "gap {gap} m: {got} deg/s, want {want}"
+        );
+        for v in 1..row.veh.len() {
+            assert_eq!(p.limit_at(v, row), 0.0, "follower {v} has no limit");
+        }
+    }
+    // The command follows the opened limit: full rudder action asks for the whole of it.
+    row.obstacles[0] = [x + 15.0, y, 5.0];
+    let (_, c) = p.command(0, 0.0, 1.0, row);
+    assert!((deg(-c) - 8.0).abs() < 1e-3, "command {} deg/s", deg(-c));
+}
+
+/// Without the near key, or with it at the limit itself, nothing opens.
+#[test]
+fn a_near_limit_at_the_limit_opens_nothing() {
+    let mut cfg = Config::default();
+    cfg.env.leader_turn_limit = 4.0;
+    cfg.env.leader_turn_limit_near = 4.0;
+    let mut env = BatchedEnv::new(&cfg, 1, 0).unwrap();
+    let p = env.params().clone();
+    let row = &mut env.rows_mut()[0];
+    row.obstacles[0] = [row.veh[0][0] + 1.0, row.veh[0][1], 5.0];
+    assert!((p.limit_at(0, row).to_degrees() - 4.0).abs() < 1e-4);
+}

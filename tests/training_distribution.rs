@@ -227,6 +227,21 @@ fn bad_variety_learner_and_eval_actor_keys_are_refused_with_their_names() {
             "[env]\nleader_turn_limit = 45.0\n",
             "env.leader_turn_limit",
         ),
+        (
+            "tn.toml",
+            "[env]\nleader_turn_limit = 4.0\nleader_turn_limit_near = 3.0\n",
+            "env.leader_turn_limit_near",
+        ),
+        (
+            "tn0.toml",
+            "[env]\nleader_turn_limit_near = 8.0\n",
+            "env.leader_turn_limit_near",
+        ),
+        (
+            "tr.toml",
+            "[env]\nleader_turn_limit = 4.0\nleader_turn_limit_near = 8.0\nleader_turn_near_range = 50.0\n",
+            "env.leader_turn_near_range",
+        ),
         ("n.toml", "[train.td3]\nn_step = 0\n", "train.td3.n_step"),
         (
             "l.toml",

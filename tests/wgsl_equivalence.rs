@@ -485,6 +485,19 @@ fn wgsl_equals_cpu_with_the_leader_turn_limit() {
     }
 }
 
+/// The leader's limit opened near obstacles (`env.leader_turn_limit_near`), from the nearest
+/// obstacle's surface distance at each decision's start, in the kernel as in the reference.
+#[test]
+fn wgsl_equals_cpu_with_the_leader_turn_limit_opened_near_obstacles() {
+    for approach in [1, 2] {
+        equivalent_with(approach, ObservationKind::Extended, None, |c| {
+            c.env.leader_turn_limit = 3.0;
+            c.env.leader_turn_limit_near = 15.0;
+            c.env.leader_turn_near_range = 40.0;
+        });
+    }
+}
+
 /// Randomised starts (the leader's pose, each follower within `start_jitter` of its slot) and the
 /// displaced share of them (within `displaced_jitter`) in the kernel as in the reference.
 #[test]

@@ -247,7 +247,7 @@ pub fn run(
             .map(|k| {
                 let (i, v) = (k / nveh, k % nveh);
                 let row = &env.rows()[i];
-                let (x, c) = p.command(v, a[k * 2], a[k * 2 + 1]);
+                let (x, c) = p.command(v, a[k * 2], a[k * 2 + 1], row);
                 (row.prev_rudder[v], x, p.rudder_for(v, c, &row.veh[v]))
             })
             .collect();
@@ -368,7 +368,7 @@ fn record_sample(tr: &mut Trace, p: &EnvParams, env: &VecEnv, i: usize, a: &[f32
         (0..nveh)
             .map(|v| {
                 let k = i * nveh + v;
-                let (x, c) = p.command(v, a[k * 2], a[k * 2 + 1]);
+                let (x, c) = p.command(v, a[k * 2], a[k * 2 + 1], row);
                 [x, p.rudder_for(v, c, &row.veh[v]).to_degrees()]
             })
             .collect(),

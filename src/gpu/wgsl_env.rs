@@ -211,12 +211,16 @@ pub struct GpuParams {
     pub slot_v_hi: f32,
     /// Rad/s; 0: the rudder action is the rudder.
     pub turn_limit: [f32; MAX_VEHICLES],
+    /// Rad/s with an obstacle's surface at the vehicle; 0: the limit does not open.
+    pub turn_near: [f32; MAX_VEHICLES],
+    /// M of surface distance at which the limit starts to open.
+    pub turn_near_range: f32,
 }
 
 /// Size of `GpuParams` in bytes (also the WGSL struct's size, checked by the naga test).
 pub const GPU_PARAMS_BYTES: usize = std::mem::size_of::<GpuParams>();
 const _: () =
-    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 8 * MAX_VEHICLES + 20));
+    assert!(GPU_PARAMS_BYTES == 4 * (22 + 12 + 4 + 16 + 12 + 12 + 12 + 8 + 9 * MAX_VEHICLES + 21));
 
 impl GpuParams {
     /// Packs the parameters; derived values (radians, φ = exp(−Δt/T), the delay law's mass) are
@@ -273,6 +277,8 @@ impl GpuParams {
         g.slot_speed = cfg.reward.slot_speed;
         [g.slot_v_lo, g.slot_v_hi] = p.slot_speeds;
         g.turn_limit[..p.nveh].copy_from_slice(&p.turn_limit);
+        g.turn_near[..p.nveh].copy_from_slice(&p.turn_near);
+        g.turn_near_range = p.turn_near_range;
         g.w[..NUM_TERMS].copy_from_slice(&cfg.reward.weights());
         let c = &cfg.current;
         g.cur_speed_min = c.speed_range[0];

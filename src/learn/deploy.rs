@@ -491,9 +491,21 @@ fn rudder_mapping(cfg: &Config, v: usize, lim: &ActuatorLimits) -> String {
         .iter()
         .any(|f| f.leader as usize == v);
     if leads && cfg.env.leader_turn_limit > 0.0 {
+        let (limit, opening) = if cfg.env.leader_turn_limit_near > cfg.env.leader_turn_limit {
+            (
+                "L".to_string(),
+                format!(
+                    "; L = {lo} + ({hi} − {lo}) · clamp(1 − d/{range}, 0, 1) deg/s, d the nearest obstacle's surface distance, m, from the vehicle's true position at the decision's start (env.leader_turn_limit_near, env.leader_turn_near_range)",
+                    lo = cfg.env.leader_turn_limit,
+                    hi = cfg.env.leader_turn_limit_near,
+                    range = cfg.env.leader_turn_near_range,
+                ),
+            )
+        } else {
+            (format!("{}", cfg.env.leader_turn_limit), String::new())
+        };
         format!(
-            "a yaw-rate command r_cmd = −{limit} · a deg/s (positive a turns the vehicle clockwise, to starboard), held by a rate loop at every {dt} s integration step: δ_r = clamp({k} · (r − r_cmd) + {ff} · r_cmd, ±{max}°), r and r_cmd in rad/s, δ_r in rad (env.leader_turn_limit; shoal::sim::vehicle::rate_loop_rudder)",
-            limit = cfg.env.leader_turn_limit,
+            "a yaw-rate command r_cmd = −{limit} · a deg/s (positive a turns the vehicle clockwise, to starboard), held by a rate loop at every {dt} s integration step: δ_r = clamp({k} · (r − r_cmd) + {ff} · r_cmd, ±{max}°), r and r_cmd in rad/s, δ_r in rad (env.leader_turn_limit; shoal::sim::vehicle::rate_loop_rudder){opening}",
             dt = cfg.vehicle.dt,
             k = crate::sim::vehicle::RATE_LOOP_GAIN,
             ff = crate::sim::vehicle::RATE_LOOP_FEEDFORWARD,
@@ -689,6 +701,16 @@ mod tests {
         for v in 1..cfg.num_vehicles() {
             assert!(rudder_mapping(&cfg, v, &lim).starts_with("δ_r = 20 · a degrees"));
         }
+        // The opening near obstacles is written into the leader's mapping.
+        assert!(!leader.contains("leader_turn_limit_near"), "{leader}");
+        cfg.env.leader_turn_limit_near = 12.0;
+        cfg.env.leader_turn_near_range = 15.0;
+        let open = rudder_mapping(&cfg, 0, &lim);
+        assert!(
+            open.contains("L = 2.5 + (12 − 2.5) · clamp(1 − d/15, 0, 1)"),
+            "{open}"
+        );
+        assert!(open.contains("r_cmd = −L · a deg/s"), "{open}");
     }
 
     #[test]

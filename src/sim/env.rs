@@ -110,6 +110,11 @@ pub struct EnvParams {
     /// Each vehicle's turn limit, rad/s (`env.leader_turn_limit` for a vehicle with followers,
     /// 0 for the others and without the key): above 0 its rudder action is a yaw-rate command.
     pub turn_limit: Vec<f32>,
+    /// Each vehicle's limit with an obstacle's surface at it, rad/s (`env.leader_turn_limit_near`
+    /// for a vehicle with a turn limit, else 0: no opening).
+    pub turn_near: Vec<f32>,
+    /// Surface distance, m, at which the limit starts to open (`env.leader_turn_near_range`).
+    pub turn_near_range: f32,
 }
 
 impl EnvParams {
@@ -173,23 +178,54 @@ impl EnvParams {
                     }
                 })
                 .collect(),
+            turn_near: (0..nveh)
+                .map(|v| {
+                    if (1..nveh).any(|w| parent[w] == v) && cfg.env.leader_turn_limit > 0.0 {
+                        cfg.env.leader_turn_limit_near.to_radians()
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+            turn_near_range: cfg.env.leader_turn_near_range,
             parent,
         })
     }
 
-    /// Vehicle `v`'s command for one decision from its normalised action: `(X_prop N, c)`, where
-    /// `c` is the rudder, rad, or for a turn-limited vehicle the yaw rate its rate loop holds,
-    /// rad/s (`−a_δ · limit`, so that a positive action turns clockwise either way). Twin:
-    /// `command`.
+    /// Vehicle `v`'s command for one decision from its normalised action in row `row` as the
+    /// decision starts: `(X_prop N, c)`, where `c` is the rudder, rad, or for a turn-limited
+    /// vehicle the yaw rate its rate loop holds, rad/s (`−a_δ · limit`, so that a positive action
+    /// turns clockwise either way; the limit from [`EnvParams::limit_at`]). Twin: `command`.
     #[inline]
-    pub fn command(&self, v: usize, a_thrust: f32, a_rudder: f32) -> (f32, f32) {
+    pub fn command(&self, v: usize, a_thrust: f32, a_rudder: f32, row: &RowState) -> (f32, f32) {
         let (x, d) = self.limits.action_to_inputs(a_thrust, a_rudder);
-        let limit = self.turn_limit[v];
+        let limit = self.limit_at(v, row);
         if limit > 0.0 {
             (x, -limit * a_rudder.clamp(-1.0, 1.0))
         } else {
             (x, d)
         }
+    }
+
+    /// Vehicle `v`'s turn limit in `row`, rad/s: `env.leader_turn_limit`, opened towards
+    /// `env.leader_turn_limit_near` as the nearest active obstacle's surface comes within
+    /// `env.leader_turn_near_range` of the vehicle's true position, linearly in that distance
+    /// (the whole opening at the surface). 0 for a vehicle without a limit. Twin: `limit_at`.
+    #[inline]
+    pub fn limit_at(&self, v: usize, row: &RowState) -> f32 {
+        let (limit, near) = (self.turn_limit[v], self.turn_near[v]);
+        if near <= limit {
+            return limit;
+        }
+        let (x, y) = (row.veh[v][0], row.veh[v][1]);
+        let gap = row
+            .obstacles
+            .iter()
+            .filter(|o| o[2] > 0.0)
+            .map(|o| ((o[0] - x) * (o[0] - x) + (o[1] - y) * (o[1] - y)).sqrt() - o[2])
+            .fold(f32::INFINITY, f32::min);
+        let w = (1.0 - gap / self.turn_near_range).clamp(0.0, 1.0);
+        limit + (near - limit) * w
     }
 
     /// The rudder, rad, that vehicle `v`'s command `c` (from [`EnvParams::command`]) asks for in
@@ -800,7 +836,7 @@ fn step_row(
     let mut commands = [(0.0f32, 0.0f32); crate::config::MAX_VEHICLES];
     let mut inputs = [(0.0f32, 0.0f32); crate::config::MAX_VEHICLES];
     for v in 0..nveh {
-        commands[v] = p.command(v, act[2 * v], act[2 * v + 1]);
+        commands[v] = p.command(v, act[2 * v], act[2 * v + 1], row);
         inputs[v] = commands[v];
     }
     let (vc, bc) = (row.current[0], row.current[1]);

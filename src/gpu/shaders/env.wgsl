@@ -729,9 +729,30 @@ fn nearest_vehicle(v: u32, range: f32) -> vec3<f32> {
     return vec3<f32>((best - range) / range, sin(b), cos(b));
 }
 
+// Vehicle v's turn limit: opened linearly towards turn_near as the nearest active obstacle's
+// surface comes within turn_near_range of its true position. Twin: `EnvParams::limit_at`.
+fn limit_at(v: u32) -> f32 {
+    let limit = params.turn_limit[v];
+    let near = params.turn_near[v];
+    if (near <= limit) {
+        return limit;
+    }
+    let x = veh[v].s[0];
+    let y = veh[v].s[1];
+    var gap = 3.0e38;
+    for (var j = 0u; j < params.nobs; j++) {
+        let o = obstacle(j);
+        if (o.z > 0.0) {
+            gap = min(gap, sqrt((o.x - x) * (o.x - x) + (o.y - y) * (o.y - y)) - o.z);
+        }
+    }
+    let w = clamp(1.0 - gap / params.turn_near_range, 0.0, 1.0);
+    return limit + (near - limit) * w;
+}
+
 fn command(v: u32, a_thrust: f32, a_rudder: f32) -> vec2<f32> {
     let xd = action_to_inputs(a_thrust, a_rudder);
-    let limit = params.turn_limit[v];
+    let limit = limit_at(v);
     if (limit > 0.0) {
         return vec2<f32>(xd.x, -limit * clamp(a_rudder, -1.0, 1.0));
     }

@@ -96,4 +96,8 @@ struct Params {
     slot_v_hi: f32,
     // Rad/s; 0: the rudder action is the rudder.
     turn_limit: array<f32, 16>,
+    // Rad/s with an obstacle's surface at the vehicle; 0: the limit does not open.
+    turn_near: array<f32, 16>,
+    // M of surface distance at which the limit starts to open.
+    turn_near_range: f32,
 }
