@@ -750,7 +750,7 @@ pub struct EnvConfig {
     /// With `leader_turn_limit`: the limit, deg/s, with an obstacle's surface at the vehicle; it
     /// opens linearly from `leader_turn_limit` as the nearest obstacle's surface comes within
     /// `leader_turn_near_range`. 0 = no opening; else at least `leader_turn_limit` (MODEL.md, "The
-    /// leader's turn limit") (default: 0.0)
+    /// turn limit opened near obstacles") (default: 0.0)
     pub leader_turn_limit_near: f32,
     /// With `leader_turn_limit_near`: the obstacle surface distance, m, at which the limit starts
     /// to open; at most `detection_range`, so the vehicle's sonar sees what opens it (default: 20.0)

@@ -89,7 +89,7 @@ fn the_leaders_limit_opens_linearly_towards_an_obstacle_and_only_for_the_leader(
     }
     let deg = |r: f32| r.to_degrees();
     assert!((deg(p.limit_at(0, row)) - 4.0).abs() < 1e-4, "no obstacle");
-    // An obstacle of radius 5 whose surface lies at 30, 10 and 0 m east of the leader.
+    // An obstacle of radius 5 whose surface lies 30, 10, 0 and −1 m (overlapping) east of the leader.
     for (gap, want) in [(30.0f32, 4.0f32), (10.0, 8.0), (0.0, 12.0), (-1.0, 12.0)] {
         row.obstacles[0] = [x + gap + 5.0, y, 5.0];
         let got = deg(p.limit_at(0, row));
@@ -107,7 +107,7 @@ fn the_leaders_limit_opens_linearly_towards_an_obstacle_and_only_for_the_leader(
     assert!((deg(-c) - 8.0).abs() < 1e-3, "command {} deg/s", deg(-c));
 }
 
-/// Without the near key, or with it at the limit itself, nothing opens.
+/// A near limit equal to the limit itself opens nothing, even with an obstacle 1 m away.
 #[test]
 fn a_near_limit_at_the_limit_opens_nothing() {
     let mut cfg = Config::default();

@@ -149,6 +149,26 @@ impl EnvParams {
             obs_offset.push(acc);
             acc += d;
         }
+        let turn_limit: Vec<f32> = (0..nveh)
+            .map(|v| {
+                if (1..nveh).any(|w| parent[w] == v) {
+                    cfg.env.leader_turn_limit.to_radians()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        // Only a turn-limited vehicle's limit opens near obstacles.
+        let turn_near = turn_limit
+            .iter()
+            .map(|&l| {
+                if l > 0.0 {
+                    cfg.env.leader_turn_limit_near.to_radians()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         Ok(EnvParams {
             cfg: cfg.clone(),
             plant,
@@ -169,24 +189,8 @@ impl EnvParams {
             },
             obstacles_active: true,
             slot_speeds: steady_speeds(&plant, &ActuatorLimits::default(), cfg.vehicle.dt),
-            turn_limit: (0..nveh)
-                .map(|v| {
-                    if (1..nveh).any(|w| parent[w] == v) {
-                        cfg.env.leader_turn_limit.to_radians()
-                    } else {
-                        0.0
-                    }
-                })
-                .collect(),
-            turn_near: (0..nveh)
-                .map(|v| {
-                    if (1..nveh).any(|w| parent[w] == v) && cfg.env.leader_turn_limit > 0.0 {
-                        cfg.env.leader_turn_limit_near.to_radians()
-                    } else {
-                        0.0
-                    }
-                })
-                .collect(),
+            turn_limit,
+            turn_near,
             turn_near_range: cfg.env.leader_turn_near_range,
             parent,
         })
