@@ -352,6 +352,11 @@ pub enum ObsPart {
     /// leads others in a deeper tree keeps its role's observation). Not among the default parts:
     /// name it in `extended_parts`.
     Followers,
+    /// Every vehicle: the rudder it applied last in its previous decision, `δ_r / δ_max` in
+    /// [-1, 1] (0 at an episode's first decision) — the `δ_r(t−1)` of `reward.w_rudder_change`,
+    /// which the policy cannot see otherwise; for a turn-limited vehicle its rate loop's last
+    /// rudder. Always last. Not among the default parts: name it in `extended_parts`.
+    OwnRudder,
 }
 
 impl ObsPart {
@@ -364,7 +369,7 @@ impl ObsPart {
     ];
 
     /// Every part, in the order the observation holds them.
-    pub const ALL: [ObsPart; 9] = [
+    pub const ALL: [ObsPart; 10] = [
         ObsPart::ObstacleBearings,
         ObsPart::OwnRates,
         ObsPart::HeadingDifference,
@@ -374,6 +379,7 @@ impl ObsPart {
         ObsPart::RelayedObstacle,
         ObsPart::ParentRate,
         ObsPart::Followers,
+        ObsPart::OwnRudder,
     ];
 
     /// Its bit in [`Config::obs_parts`] (the WGSL kernel's `params.extended`).
@@ -388,6 +394,7 @@ impl ObsPart {
             ObsPart::RelayedObstacle => 64,
             ObsPart::ParentRate => 128,
             ObsPart::Followers => 256,
+            ObsPart::OwnRudder => 512,
         }
     }
 }
@@ -448,7 +455,7 @@ pub struct Config {
     pub observation: ObservationKind,
     /// With `observation = "extended"`: which of its additions it holds, any of
     /// `obstacle_bearings`, `own_rates`, `heading_difference`, `circumcircle`, `geofence`,
-    /// `neighbours`, `relayed_obstacle`, `parent_rate`, `followers` (default: the first four)
+    /// `neighbours`, `relayed_obstacle`, `parent_rate`, `followers`, `own_rudder` (default: the first four)
     #[serde(skip_serializing_if = "Option::is_none")]
     pub extended_parts: Option<Vec<ObsPart>>,
     /// Number of formations stepped together (default: 4096)

@@ -484,3 +484,72 @@ fn the_followers_part_gives_the_leader_each_direct_followers_errors_from_its_mes
         assert_eq!(obs_dim(&five, v), obs_dim(&plain, v));
     }
 }
+
+/// The own-rudder part ends every vehicle's observation with the rudder it applied last in the
+/// decision just stepped, over δ_max: for a vehicle steering its rudder directly that is its
+/// rudder action (clamped), for a turn-limited leader its rate loop's last rudder (which the
+/// action does not give), and 0 in a row whose episode has just restarted. The contract names it
+/// `own_rudder`, last, for every role.
+#[test]
+fn the_own_rudder_part_reads_the_rudder_of_the_decision_just_stepped() {
+    use shoal::sim::env::obs_dim;
+    for approach in [Approach::AllSense, Approach::LeaderSenses] {
+        for limited in [false, true] {
+            let mut cfg = config(
+                approach,
+                Some(vec![ObsPart::ParentRate, ObsPart::OwnRudder]),
+            );
+            let mut without = config(approach, Some(vec![ObsPart::ParentRate]));
+            if limited {
+                cfg.env.leader_turn_limit = 6.0;
+                without.env.leader_turn_limit = 6.0;
+            }
+            let n = 8;
+            let mut env = BatchedEnv::new(&cfg, n, 1).unwrap();
+            let nveh = cfg.num_vehicles();
+            let rudder_max = env.params().limits.rudder_max;
+            let (mut restarted, mut loop_differs, mut compared) = (0, 0, 0);
+            for k in 1..=60 {
+                let mut actions = vec![0.0; n * nveh * 2];
+                // Actions beyond ±1 too: the part reads the clamped rudder.
+                random_actions(11, k, n, nveh, &mut actions);
+                actions.iter_mut().for_each(|a| *a *= 1.3);
+                let o = env.step(&actions).clone();
+                let p = env.params();
+                for i in 0..n {
+                    let ended = o.terminated[i] || o.truncated[i];
+                    for v in 0..nveh {
+                        assert_eq!(p.obs_dim[v], obs_dim(&without, v) + 1);
+                        let seen = *o.obs_of(p, i, v).last().unwrap();
+                        let asked = actions[(i * nveh + v) * 2 + 1].clamp(-1.0, 1.0);
+                        if ended {
+                            restarted += 1;
+                            assert_eq!(seen, 0.0, "{approach:?} step {k} row {i} vehicle {v}");
+                        } else if limited && v == 0 {
+                            let applied = env.rows()[i].prev_rudder[0] / rudder_max;
+                            assert!((seen - applied).abs() < 1e-6);
+                            loop_differs += usize::from((seen - asked).abs() > 1e-3);
+                        } else {
+                            compared += 1;
+                            assert!(
+                                (seen - asked).abs() < 1e-6,
+                                "{approach:?} step {k} row {i} vehicle {v}: {seen} against {asked}"
+                            );
+                        }
+                    }
+                }
+            }
+            assert!(
+                compared > 0 && restarted > 0,
+                "{approach:?}: {compared} {restarted}"
+            );
+            if limited {
+                assert!(loop_differs > 0, "the rate loop's rudder is not the action");
+            }
+            for v in 0..nveh {
+                assert_eq!(observation(&cfg, v).last().unwrap().name, "own_rudder");
+                assert_eq!(observation(&cfg, v).len(), obs_dim(&cfg, v));
+            }
+        }
+    }
+}

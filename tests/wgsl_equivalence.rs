@@ -498,6 +498,20 @@ fn wgsl_equals_cpu_with_the_leader_turn_limit_opened_near_obstacles() {
     }
 }
 
+/// The own-rudder part (every vehicle: its previous decision's last rudder over δ_max) in the
+/// kernel as in the reference: approach 1 with it alone, and approach 2 beside the followers'
+/// errors with the leader's turn limit, whose rate loop sets the leader's rudder.
+#[test]
+fn wgsl_equals_cpu_with_the_own_rudder() {
+    equivalent_with_parts(1, ObservationKind::Extended, Some(vec![ObsPart::OwnRudder]));
+    equivalent_with(
+        2,
+        ObservationKind::Extended,
+        Some(vec![ObsPart::Followers, ObsPart::OwnRudder]),
+        |c| c.env.leader_turn_limit = 6.0,
+    );
+}
+
 /// Randomised starts (the leader's pose, each follower within `start_jitter` of its slot) and the
 /// displaced share of them (within `displaced_jitter`) in the kernel as in the reference.
 #[test]

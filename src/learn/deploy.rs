@@ -299,6 +299,7 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
         geofence(cfg, &mut o, own);
         neighbours(cfg, &mut o);
         followers(cfg, &mut o);
+        own_rudder(cfg, &mut o);
         return o;
     }
     let f = &cfg.formation.followers[v - 1];
@@ -399,7 +400,23 @@ pub fn observation(cfg: &Config, v: usize) -> Vec<ObsElement> {
             msg,
         ));
     }
+    own_rudder(cfg, &mut o);
     o
+}
+
+/// The `own_rudder` part's element, every vehicle's last.
+fn own_rudder(cfg: &Config, o: &mut Vec<ObsElement>) {
+    if cfg.has_part(ObsPart::OwnRudder) {
+        o.push(el(
+            "own_rudder",
+            "1",
+            format!(
+                "the rudder δ_r applied at the end of the previous decision / δ_max ({}°), in [-1, 1]; 0 at an episode's first decision",
+                ActuatorLimits::default().rudder_max.to_degrees().round()
+            ),
+            "own rudder actuator (the last commanded deflection)",
+        ));
+    }
 }
 
 /// The `followers` part's elements, the leader's last: each direct follower, in index order.

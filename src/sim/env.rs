@@ -305,11 +305,13 @@ pub fn obs_dim(cfg: &Config, v: usize) -> usize {
     } else {
         0
     };
+    let own_rudder = usize::from(cfg.has_part(ObsPart::OwnRudder));
     fence
         + near
         + relayed
         + parent_rate
         + followers
+        + own_rudder
         + if v == 0 {
             let circle =
                 cfg.approach == Approach::LeaderSenses && cfg.has_part(ObsPart::Circumcircle);
@@ -1323,6 +1325,11 @@ pub fn observe(p: &EnvParams, key: Key, row: &RowState, obs: &mut [f32]) {
                     push(wrap_pi(lam - p.desired_angle[u]));
                 }
             }
+        }
+        if has(ObsPart::OwnRudder) {
+            // The rudder of the previous decision's last integration step, the rudder-change
+            // term's reference (0 after a reset).
+            push(row.prev_rudder[v] / p.limits.rudder_max);
         }
         debug_assert_eq!(i, p.obs_dim[v]);
     }

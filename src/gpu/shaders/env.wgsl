@@ -575,7 +575,7 @@ fn observe(key: Key, to_final: bool) {
     // Bits of the extended observation's parts (ObsPart::bit): 1 obstacle bearings, 2 own rates,
     // 4 heading difference, 8 circumcircle, 16 geofence, 32 neighbours, 64 relayed obstacle (approach
     // 2's followers), 128 the parent's yaw rate (followers), 256 the direct followers' errors
-    // (the leader); 0 = the paper observation.
+    // (the leader), 512 the own previous rudder (every vehicle); 0 = the paper observation.
     let parts = params.extended;
     let bearings = (parts & 1u) != 0u;
     let vd = params.v_desired;
@@ -670,6 +670,10 @@ fn observe(key: Key, to_final: bool) {
                     push(wrap_pi(g.y - params.desired_angle[u]));
                 }
             }
+        }
+        // Every vehicle: the previous decision's last rudder over the rudder's range (own-rudder part, last).
+        if ((parts & 512u) != 0u) {
+            push(state[prev_rudder_at(v)] / params.rudder_max);
         }
     }
 }
