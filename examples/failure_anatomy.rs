@@ -9,7 +9,8 @@
 //! Last, two `##` lines say where the pooled formation errors sit (see `concentration`): over the
 //! successful episodes only, and without the 5 % of episodes worst by each error; a third splits
 //! the angle error by whether the leader held its heading (see `by_leader_turn`), and a fourth by
-//! whether the follower's slot moved at a speed the follower can fly (see `by_slot_speed`).
+//! whether the follower's slot moved at a speed the follower can fly (see `by_slot_speed`), and a
+//! fifth gives each vehicle's mean rudder rate (see `rudder_by_vehicle`).
 //!
 //! `cargo run --release --example failure_anatomy -- POLICY [EPISODES] [SEED] [current] [--baseline]`
 //! (`--baseline`: the classical controller flies the same episodes, POLICY's config, instead)
@@ -170,6 +171,36 @@ fn main() {
     concentration(&recs);
     by_leader_turn(&traces);
     by_slot_speed(&traces, &cfg);
+    rudder_by_vehicle(&traces, cfg.env.decision_interval);
+}
+
+/// Each vehicle's mean rudder rate over every decision of every episode, deg/s: the evaluation's
+/// `mean_rudder_rate_deg_s` (which pools the vehicles) split by vehicle, from the rudder each
+/// decision ended with. `## rudder_rate_by_vehicle_deg_s v0=… v1=… …`.
+fn rudder_by_vehicle(traces: &[shoal::eval::Trace], h: f32) {
+    let nveh = traces
+        .iter()
+        .find_map(|t| t.inputs.first().map(Vec::len))
+        .unwrap_or(0);
+    let mut sum = vec![0.0f64; nveh];
+    let mut n = 0u64;
+    for tr in traces {
+        // Each episode starts from a centred rudder.
+        let mut prev = vec![0.0f32; nveh];
+        for step in &tr.inputs {
+            for v in 0..nveh {
+                sum[v] += (step[v][1] - prev[v]).abs() as f64;
+                prev[v] = step[v][1];
+            }
+            n += 1;
+        }
+    }
+    let per: Vec<String> = sum
+        .iter()
+        .enumerate()
+        .map(|(v, s)| format!("v{v}={:.2}", s / n.max(1) as f64 / h as f64))
+        .collect();
+    println!("## rudder_rate_by_vehicle_deg_s {}", per.join(" "));
 }
 
 /// Splits each follower's bearing errors (after form-up) by what its slot asked of it: the slot
