@@ -119,3 +119,31 @@ fn a_near_limit_at_the_limit_opens_nothing() {
     row.obstacles[0] = [row.veh[0][0] + 1.0, row.veh[0][1], 5.0];
     assert!((p.limit_at(0, row).to_degrees() - 4.0).abs() < 1e-4);
 }
+
+/// The classical baseline flies its own rudder: on a config with the leader's turn limit (and its
+/// opening near obstacles) it flies exactly the episodes it flies without one, while a learned
+/// interface under the limit would read the same actions as yaw-rate commands.
+#[test]
+fn the_baseline_flies_the_same_episodes_with_or_without_the_turn_limit() {
+    use shoal::eval::{Controller, Request, run};
+    let mut plain = Config::default();
+    plain.observation = shoal::config::ObservationKind::Extended;
+    let mut limited = plain.clone();
+    limited.env.leader_turn_limit = 6.0;
+    limited.env.leader_turn_limit_near = 12.0;
+    let fly = |cfg: &Config| {
+        let req = Request {
+            cfg,
+            episodes: 24,
+            seed: 5,
+            scenario: None,
+            record: 0,
+            wgsl: None,
+        };
+        run(&req, &mut Controller::Baseline).unwrap().0
+    };
+    let (a, b) = (fly(&plain), fly(&limited));
+    assert_eq!(a.len(), 24);
+    assert!(a.iter().any(|r| r.length > 10), "the episodes ran");
+    assert_eq!(a, b);
+}

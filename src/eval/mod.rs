@@ -161,6 +161,12 @@ pub fn run(
         None => req.cfg.clone(),
     };
     cfg.seed = req.scenario.and_then(|s| s.seed).unwrap_or(req.seed);
+    if matches!(ctl, Controller::Baseline) {
+        // The classical controller commands the rudder itself: a turn limit belongs to the
+        // learned policy's action interface (MODEL.md, "The leader's turn limit").
+        cfg.env.leader_turn_limit = 0.0;
+        cfg.env.leader_turn_limit_near = 0.0;
+    }
     crate::memory::check(
         &[crate::sim::env::memory_need(
             &cfg,
